@@ -31,7 +31,7 @@ IcpMatcher::IcpMatcher(const mrpt::maps::COccupancyGridMap2D& grid, IcpOptions o
 
 IcpMatcher::~IcpMatcher() = default;
 
-std::optional<tracking::PoseMeasurement> IcpMatcher::align(const mrpt::obs::CObservation2DRangeScan& scan,
+std::optional<core::PoseMeasurement> IcpMatcher::align(const mrpt::obs::CObservation2DRangeScan& scan,
                                                            const core::Pose2D& guess, double* goodness) const {
   mrpt::maps::CSimplePointsMap scan_points;
   scan_points.insertionOptions.minDistBetweenLaserPoints = static_cast<float>(impl_->o.point_spacing);
@@ -44,7 +44,7 @@ std::optional<tracking::PoseMeasurement> IcpMatcher::align(const mrpt::obs::CObs
   if (info.goodness < impl_->o.min_goodness) return std::nullopt;
   mrpt::poses::CPosePDFGaussian g;
   g.copyFrom(*pdf);
-  tracking::PoseMeasurement m;
+  core::PoseMeasurement m;
   m.pose = {g.mean.x(), g.mean.y(), g.mean.phi()};
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) m.covariance(r, c) = g.cov(r, c);

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <optional>
 
-#include "relock/tracking/sensor_model.h"
+#include "relock/core/pose_measurement.h"
 
 namespace mrpt::maps {
 class COccupancyGridMap2D;
@@ -32,7 +32,7 @@ class IcpMatcher {
   ~IcpMatcher();
   /// The scan's pose in the map from `guess`, with a covariance (floored),
   /// and the share of matched points; nullopt if the fit is poor.
-  std::optional<tracking::PoseMeasurement> align(const mrpt::obs::CObservation2DRangeScan& scan,
+  std::optional<core::PoseMeasurement> align(const mrpt::obs::CObservation2DRangeScan& scan,
                                                  const core::Pose2D& guess, double* goodness = nullptr) const;
 
  private:

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "relock/core/pose.h"
+#include "relock/core/pose_measurement.h"
 
 namespace relock::tracking {
 
@@ -19,12 +20,7 @@ class SensorModel {
   virtual void weigh(const std::vector<core::Pose2D>& particles, std::vector<double>& log_w) const = 0;
 };
 
-/// A measured pose with its covariance (x, y, yaw), as ICP or an RFID
-/// segment fit gives it.
-struct PoseMeasurement {
-  core::Pose2D pose;
-  Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();
-};
+using core::PoseMeasurement;
 
 /// Gaussian likelihood of a pose measurement: -0.5 d^T C^-1 d, yaw wrapped.
 class PoseMeasurementModel : public SensorModel {

@@ -37,12 +37,16 @@ add_library(relock STATIC
   relock/pipeline/run_options.cpp
   relock/report/map_canvas.cpp
   relock/rfid/fingerprint.cpp
+  relock/rfid/global_start.cpp
   relock/rfid/holographic.cpp
   relock/rfid/phase_relock.cpp
+  relock/rfid/pose_fit.cpp
+  relock/rfid/segment_pose_estimator.cpp
   relock/rfid/tag_localization.cpp
   relock/rfid/tag_estimate.cpp
   relock/rfid/tag_reads.cpp
   relock/rfid/unwrap.cpp
+  relock/rfid/window_smoother.cpp
   relock/sim/path.cpp
   relock/sim/rfid_channel.cpp
   relock/sim/scenario.cpp
@@ -51,11 +55,12 @@ add_library(relock STATIC
   relock/tracking/filter_options.cpp
   relock/tracking/odometry_tracker.cpp
   relock/tracking/particle_filter_tracker.cpp
+  relock/tracking/rfid_tracker.cpp
   relock/tracking/sensor_model.cpp
 )
 add_library(relock::relock ALIAS relock)
 target_include_directories(relock PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(relock
   PUBLIC relock_mrpt mrpt::maps mrpt::obs mrpt::config mrpt::io Eigen3::Eigen
-  PRIVATE mrpt::slam mrpt::bayes NLopt::nlopt ${OpenCV_LIBS})
+  PRIVATE mrpt::slam mrpt::bayes NLopt::nlopt nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 target_include_directories(relock SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

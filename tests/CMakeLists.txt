@@ -12,11 +12,13 @@ add_executable(relock_tests
   pipeline/run_options_test.cpp
   sim/simulator_test.cpp
   rfid/phase_relock_test.cpp
+  rfid/pose_fit_test.cpp
   rfid/corridor_bench_test.cpp
   lidar/icp_slam_test.cpp
   eval/relations_test.cpp
   eval/trajectory_metrics_test.cpp
   tracking/trackers_test.cpp
+  tracking/rfid_tracker_test.cpp
   app/cli_test.cpp
 )
 target_include_directories(relock_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,0 +1,180 @@
+#include "relock/rfid/global_start.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "relock/core/error.h"
+
+namespace relock::rfid {
+
+void GlobalStartOptions::bind(core::IniSection& s) {
+  s.add("initial_travel_m", initial_travel_m, "travel before the first attempt")
+      .add("retry_m", retry_m, "further travel before the next attempt when the margin was too low")
+      .add("max_travel_m", max_travel_m, "an attempt uses at most this much of the latest path")
+      .add("grid_m", grid_m, "spacing of the start hypotheses over the plausible area")
+      .add("headings", headings, "headings per hypothesis; 0: 2 (opposite) with two antennas reading, 8 with one")
+      .add("read_range_m", read_range_m, "boresight read range of the detection model")
+      .add("range_softness_m", range_softness_m, "width of the read probability's fall at that range")
+      .add("p_detect", p_detect, "probability that a tag in beam and range is read in a bin")
+      .add("p_false", p_false, "probability that a tag out of reach is read in a bin")
+      .add("bin_m", bin_m, "path travel per detection bin")
+      .add("min_margin", min_margin, "log-likelihood of the best fix over the runner-up; below: travel on")
+      .add("coarse_evaluations", coarse_evaluations, "NLopt evaluations of each hypothesis' first, short fit")
+      .add("max_fits", max_fits, "the most likely hypotheses then fitted to convergence")
+      .add("fit_spacing_m", fit_spacing_m, "hypothesis fits use one read per this much travel of each piece")
+      .add("distinct_m", distinct_m, "solutions closer than this are one")
+      .add_degrees("distinct_yaw_deg", distinct_yaw, "and closer in heading than this");
+}
+
+void GlobalStartOptions::validate(const std::string& source) const {
+  const auto positive = [&](const char* key, double v) {
+    if (!(v > 0)) throw Error(source + ": [global_start] " + key + " must be > 0");
+  };
+  positive("initial_travel_m", initial_travel_m);
+  positive("retry_m", retry_m);
+  positive("grid_m", grid_m);
+  positive("read_range_m", read_range_m);
+  positive("range_softness_m", range_softness_m);
+  positive("bin_m", bin_m);
+  positive("distinct_m", distinct_m);
+  positive("distinct_yaw_deg", distinct_yaw);
+  if (max_travel_m < initial_travel_m)
+    throw Error(source + ": [global_start] max_travel_m must be >= initial_travel_m");
+  if (!(p_false > 0 && p_false < p_detect && p_detect < 1))
+    throw Error(source + ": [global_start] need 0 < p_false < p_detect < 1");
+  if (min_margin < 0) throw Error(source + ": [global_start] min_margin must be >= 0");
+  if (headings > 72) throw Error(source + ": [global_start] headings must be <= 72");
+  if (max_fits < 2) throw Error(source + ": [global_start] max_fits must be >= 2");
+  if (coarse_evaluations < 5) throw Error(source + ": [global_start] coarse_evaluations must be >= 5");
+  if (fit_spacing_m < 0) throw Error(source + ": [global_start] fit_spacing_m must be >= 0");
+}
+
+double detection_log_likelihood(const GlobalStartProblem& pb, const core::Pose2D& anchor, const GlobalStartOptions& o) {
+  const double lp_hit_in = std::log(o.p_detect), lp_miss_in = std::log1p(-o.p_detect);
+  double ll = 0.0;
+  for (const auto& bin : pb.bins) {
+    const core::Pose2D robot = core::compose(anchor, bin.robot);
+    for (std::size_t a = 0; a < pb.mounts.size(); ++a) {
+      const auto& m = pb.mounts[a];
+      const core::Pose2D ant = core::compose(robot, {m.x, m.y, m.yaw});
+      const double half = m.beam_width / 2;
+      for (std::size_t r = 0; r < pb.references.size(); ++r) {
+        const Eigen::Vector3d& t = pb.references[r];
+        const double dx = t.x() - ant.x, dy = t.y() - ant.y, dz = t.z() - m.z;
+        const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+        const double off = core::wrap_to_pi(std::atan2(dy, dx) - ant.yaw) / half;
+        const double reach = o.read_range_m * std::pow(10.0, -0.6 * off * off);
+        const double v = 1.0 / (1.0 + std::exp((d - reach) / o.range_softness_m));
+        const double p = o.p_false + (o.p_detect - o.p_false) * v;
+        const bool hit = bin.read[a][r] != 0;
+        // log p, written to stay exact at the extremes
+        ll += hit ? (v > 0.999 ? lp_hit_in : std::log(p)) : (v > 0.999 ? lp_miss_in : std::log1p(-p));
+      }
+    }
+  }
+  return ll;
+}
+
+GlobalStartResult solve_global_start(const GlobalStartProblem& pb, const GlobalStartOptions& o,
+                                     const PoseFitOptions& fit_options, double max_residual) {
+  GlobalStartResult out;
+  if (pb.read_references.empty() || pb.reads.empty()) {
+    out.reason = "no reference tag read";
+    return out;
+  }
+  // The plausible area: within read range of a reference tag that was read.
+  double x0 = std::numeric_limits<double>::infinity(), y0 = x0, x1 = -x0, y1 = -x0;
+  for (std::size_t r : pb.read_references) {
+    x0 = std::min(x0, pb.references[r].x()), x1 = std::max(x1, pb.references[r].x());
+    y0 = std::min(y0, pb.references[r].y()), y1 = std::max(y1, pb.references[r].y());
+  }
+  x0 -= o.read_range_m, y0 -= o.read_range_m, x1 += o.read_range_m, y1 += o.read_range_m;
+
+  // Headings: the antenna that read most pointed at the centroid of its
+  // tags, then turned by 2 pi / H (two antennas: H = 2, the opposite
+  // heading that points the other one at them).
+  std::size_t main = 0, reading = 0;
+  for (std::size_t a = 0; a < pb.reads_per_antenna.size(); ++a) {
+    reading += pb.reads_per_antenna[a] > 0;
+    if (pb.reads_per_antenna[a] > pb.reads_per_antenna[main]) main = a;
+  }
+  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  std::size_t n_main = 0;
+  for (const auto& bin : pb.bins)
+    for (std::size_t r = 0; r < pb.references.size(); ++r)
+      if (bin.read[main][r]) centroid += pb.references[r].head<2>(), ++n_main;
+  if (n_main) centroid /= static_cast<double>(n_main);
+  const unsigned H = o.headings ? o.headings : (reading >= 2 ? 2u : 8u);
+
+  // Every hypothesis gets a short phase fit on reads thinned to one per
+  // fit_spacing_m of each piece's travel and is scored; the most likely
+  // max_fits are fitted to convergence and scored again; the winner is
+  // refined on all reads. (Detections alone rank poorly where tags repeat.)
+  std::vector<PoseFitRead> thin;
+  {
+    std::vector<char> started(pb.n_pieces, 0);
+    std::vector<Eigen::Vector2d> at(pb.n_pieces);
+    for (const auto& r : pb.reads) {
+      if (started[r.piece] && (r.antenna - at[r.piece]).norm() < o.fit_spacing_m) continue;
+      started[r.piece] = 1, at[r.piece] = r.antenna;
+      thin.push_back(r);
+    }
+  }
+  const double weight_scale = static_cast<double>(pb.reads.size()) / static_cast<double>(std::max<std::size_t>(thin.size(), 1));
+  struct Solution {
+    PoseFit fit;
+    double score;
+  };
+  const auto solve = [&](const core::Pose2D& start, int evaluations) -> std::optional<Solution> {
+    PoseFitOptions fo = fit_options;
+    fo.max_evaluations = evaluations;
+    PoseFit f = fit_pose(thin, pb.n_pieces, start, fo, pb.piece_travel);
+    if (!(f.rms <= max_residual)) return std::nullopt;
+    double phase_ll = 0.0;
+    const std::vector<double> e = pose_residuals(thin, pb.n_pieces, f.pose);
+    for (std::size_t i = 0; i < e.size(); ++i)
+      phase_ll -= 0.5 * weight_scale * (pb.piece_weight.empty() ? 1.0 : pb.piece_weight[thin[i].piece]) * e[i] * e[i];
+    return Solution{f, detection_log_likelihood(pb, f.pose, o) + phase_ll};
+  };
+  const double mount_yaw = pb.mounts.empty() ? 0.0 : pb.mounts[main].yaw;
+  std::vector<Solution> coarse;
+  for (double y = y0 + 0.5 * o.grid_m; y < y1; y += o.grid_m)
+    for (double x = x0 + 0.5 * o.grid_m; x < x1; x += o.grid_m) {
+      const double yaw0 = std::atan2(centroid.y() - y, centroid.x() - x) - mount_yaw;
+      for (unsigned h = 0; h < H; ++h) {
+        ++out.hypotheses;
+        if (auto s = solve({x, y, core::wrap_to_pi(yaw0 + 2.0 * M_PI * h / H)}, o.coarse_evaluations)) coarse.push_back(*s);
+      }
+    }
+  const auto by_score = [](const Solution& a, const Solution& b) { return a.score > b.score; };
+  const std::size_t n_fine = std::min<std::size_t>(o.max_fits, coarse.size());
+  std::partial_sort(coarse.begin(), coarse.begin() + static_cast<long>(n_fine), coarse.end(), by_score);
+  std::vector<Solution> sols;
+  for (std::size_t k = 0; k < n_fine; ++k)
+    if (auto s = solve(coarse[k].fit.pose, fit_options.max_evaluations)) sols.push_back(*s);
+  out.solutions = sols.size();
+  if (sols.empty()) {
+    out.reason = "no hypothesis fits the phases";
+    return out;
+  }
+  std::sort(sols.begin(), sols.end(), by_score);
+  const auto& best = sols.front();
+  out.fix = fit_pose(pb.reads, pb.n_pieces, best.fit.pose, fit_options, pb.piece_travel);
+  out.score = best.score;
+  out.margin = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < sols.size(); ++i) {
+    const auto& s = sols[i].fit.pose;
+    const bool same = std::hypot(s.x - best.fit.pose.x, s.y - best.fit.pose.y) < o.distinct_m &&
+                      std::abs(core::wrap_to_pi(s.yaw - best.fit.pose.yaw)) < o.distinct_yaw;
+    if (!same) {
+      out.margin = best.score - sols[i].score;
+      break;
+    }
+  }
+  out.found = out.margin >= o.min_margin && out.fix.rms <= max_residual;
+  if (!out.found) out.reason = "margin over the runner-up too low";
+  return out;
+}
+
+}  // namespace relock::rfid

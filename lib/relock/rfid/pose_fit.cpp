@@ -1,0 +1,161 @@
+#include "relock/rfid/pose_fit.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <nlopt.hpp>
+#include <stdexcept>
+
+namespace relock::rfid {
+
+Eigen::Vector2d antenna_in_world(const PoseFitRead& r, const core::Pose2D& pose) {
+  if (!r.moves) return r.antenna;
+  const double c = std::cos(pose.yaw), s = std::sin(pose.yaw);
+  return {pose.x + c * r.antenna.x() - s * r.antenna.y(), pose.y + s * r.antenna.x() + c * r.antenna.y()};
+}
+
+namespace {
+
+struct Evaluation {
+  std::vector<double> residual;        // k d - phi, before the offset
+  std::vector<Eigen::Vector3d> ddist;  // d(k d) / d(x, y, yaw); zero for fixed reads
+  std::vector<double> offset;          // per piece
+};
+
+void evaluate(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& pose, bool with_jacobian,
+              Evaluation& ev) {
+  ev.residual.resize(reads.size());
+  if (with_jacobian) ev.ddist.resize(reads.size());
+  std::vector<double> sum(n_pieces, 0.0);
+  std::vector<std::size_t> count(n_pieces, 0);
+  for (std::size_t i = 0; i < reads.size(); ++i) {
+    const auto& r = reads[i];
+    const Eigen::Vector2d a = antenna_in_world(r, pose);
+    const Eigen::Vector3d diff(a.x() - r.tag.x(), a.y() - r.tag.y(), r.antenna_z - r.tag.z());
+    const double d = std::max(diff.norm(), 1e-9);
+    ev.residual[i] = r.wavenumber * d - r.phase;
+    sum[r.piece] += ev.residual[i];
+    count[r.piece]++;
+    if (with_jacobian) {
+      if (!r.moves) {
+        ev.ddist[i].setZero();
+        continue;
+      }
+      // d a / d yaw is the antenna's offset from the anchor turned by 90 degrees.
+      const double gx = r.wavenumber * diff.x() / d, gy = r.wavenumber * diff.y() / d;
+      ev.ddist[i] = {gx, gy, -gx * (a.y() - pose.y) + gy * (a.x() - pose.x)};
+    }
+  }
+  ev.offset.assign(n_pieces, 0.0);
+  for (std::size_t p = 0; p < n_pieces; ++p)
+    if (count[p]) ev.offset[p] = -sum[p] / static_cast<double>(count[p]);
+}
+
+struct Problem {
+  const std::vector<PoseFitRead>* reads;
+  std::size_t n_pieces;
+  mutable Evaluation ev;
+};
+
+double objective(unsigned, const double* x, double* grad, void* data) {
+  const auto& pb = *static_cast<const Problem*>(data);
+  Eigen::Vector3d g;
+  const double f = pose_cost(*pb.reads, pb.n_pieces, {x[0], x[1], x[2]}, grad ? &g : nullptr);
+  if (grad)
+    for (int k = 0; k < 3; ++k) grad[k] = g[k];
+  return f;
+}
+
+}  // namespace
+
+double pose_cost(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& pose,
+                 Eigen::Vector3d* gradient) {
+  thread_local Evaluation ev;
+  evaluate(reads, n_pieces, pose, gradient != nullptr, ev);
+  double f = 0.0;
+  if (gradient) gradient->setZero();
+  for (std::size_t i = 0; i < reads.size(); ++i) {
+    const double e = ev.residual[i] + ev.offset[reads[i].piece];
+    f += e * e;
+    // The offsets are optimal, so their own derivative terms vanish.
+    if (gradient) *gradient += 2.0 * e * ev.ddist[i];
+  }
+  return f;
+}
+
+std::vector<double> pose_residuals(const std::vector<PoseFitRead>& reads, std::size_t n_pieces,
+                                   const core::Pose2D& pose) {
+  Evaluation ev;
+  evaluate(reads, n_pieces, pose, false, ev);
+  std::vector<double> out(reads.size());
+  for (std::size_t i = 0; i < reads.size(); ++i) out[i] = ev.residual[i] + ev.offset[reads[i].piece];
+  return out;
+}
+
+PoseFit fit_pose(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& start,
+                 const PoseFitOptions& o, const std::vector<double>& travel) {
+  PoseFit out;
+  out.n_reads = reads.size();
+  Problem pb{&reads, n_pieces, {}};
+  nlopt::opt opt(nlopt::LD_LBFGS, 3);
+  opt.set_min_objective(objective, &pb);
+  opt.set_xtol_abs(1e-7);
+  opt.set_ftol_rel(1e-12);
+  opt.set_maxeval(o.max_evaluations);
+  std::vector<double> x{start.x, start.y, start.yaw};
+  double f = 0.0;
+  try {
+    opt.optimize(x, f);
+  } catch (const nlopt::roundoff_limited&) {
+    // x is the best point found, as good as the cost's precision allows.
+  } catch (const std::runtime_error&) {
+    // NLopt's generic failure: the cost below says how good x is.
+  }
+  out.pose = {x[0], x[1], core::wrap_to_pi(x[2])};
+
+  // Covariance: sigma^2 (J^T J)^-1 over the pose, the offsets eliminated
+  // (each piece's Jacobian rows centred on their mean: the Schur complement).
+  Evaluation ev;
+  evaluate(reads, n_pieces, out.pose, true, ev);
+  std::vector<Eigen::Vector3d> mean_j(n_pieces, Eigen::Vector3d::Zero());
+  std::vector<std::size_t> count(n_pieces, 0);
+  for (std::size_t i = 0; i < reads.size(); ++i) {
+    mean_j[reads[i].piece] += ev.ddist[i];
+    count[reads[i].piece]++;
+  }
+  for (std::size_t p = 0; p < n_pieces; ++p)
+    if (count[p]) mean_j[p] /= static_cast<double>(count[p]);
+  Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
+  double cost = 0.0;
+  for (std::size_t i = 0; i < reads.size(); ++i) {
+    const Eigen::Vector3d j = ev.ddist[i] - mean_j[reads[i].piece];
+    info += j * j.transpose();
+    const double e = ev.residual[i] + ev.offset[reads[i].piece];
+    cost += e * e;
+  }
+  out.cost = cost;
+  out.rms = reads.empty() ? 0.0 : std::sqrt(cost / static_cast<double>(reads.size()));
+  std::size_t used = 0;
+  for (std::size_t p = 0; p < n_pieces; ++p) used += count[p] > 0;
+  out.n_pieces = used;
+  const double dof = static_cast<double>(reads.size()) - 3.0 - static_cast<double>(used);
+  const double s2 = std::max(dof > 0 ? cost / dof : cost, o.min_phase_std * o.min_phase_std);
+  double inflation = 1.0;
+  if (!travel.empty()) {
+    double independent = 0.0;
+    for (std::size_t p = 0; p < n_pieces; ++p)
+      if (count[p]) independent += std::min<double>(count[p], std::max(1.0, travel[p] / o.read_correlation_m));
+    if (independent > 0) inflation = std::max(1.0, static_cast<double>(reads.size()) / independent);
+  }
+  // A direction the reads leave free must show as a huge variance, not as
+  // whatever a solver returns for a singular matrix.
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(info);
+  const Eigen::Vector3d ev3 = eig.eigenvalues();
+  const double floor = std::max(ev3.maxCoeff() * 1e-12, 1e-12);
+  out.covariance = s2 * inflation * eig.eigenvectors() *
+                   ev3.unaryExpr([&](double v) { return 1.0 / std::max(v, floor); }).asDiagonal() *
+                   eig.eigenvectors().transpose();
+  return out;
+}
+
+}  // namespace relock::rfid

@@ -1,0 +1,65 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <vector>
+
+#include "relock/core/pose.h"
+
+namespace relock::rfid {
+
+/// One reference-tag read taking part in a robot pose fit. The unknown is
+/// the pose of an anchor (the robot at the newest odometry sample of the
+/// fitted stretch); a read that `moves` has its antenna position given in
+/// the anchor's frame and follows the anchor rigidly, the others stay where
+/// an earlier estimate put them (world frame).
+struct PoseFitRead {
+  Eigen::Vector2d antenna = Eigen::Vector2d::Zero();  // xy: anchor frame if `moves`, else world
+  double antenna_z = 0.0;
+  Eigen::Vector3d tag = Eigen::Vector3d::Zero();      // the surveyed tag position
+  double wavenumber = 0.0;  // 4 pi / lambda
+  double phase = 0.0;       // unwrapped, rad
+  int piece = 0;            // reads of one piece share a phase offset (a gap-free stretch of one link)
+  bool moves = true;
+};
+
+struct PoseFitOptions {
+  int max_evaluations = 200;
+  double min_phase_std = 0.02;  // rad, floor of the residual std in the covariance
+  // Reads closer than this along the antenna's path carry correlated errors
+  // (multipath varies smoothly): the covariance counts one read per this
+  // much travel of each piece, not every read.
+  double read_correlation_m = 0.05;
+};
+
+struct PoseFit {
+  core::Pose2D pose;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();  // x, y, yaw
+  double cost = 0.0;          // sum of squared residuals, rad^2
+  double rms = 0.0;           // rad
+  std::size_t n_reads = 0;
+  std::size_t n_pieces = 0;   // offsets fitted
+};
+
+/// Fits the anchor pose to the reads' unwrapped phases,
+///   min over (x, y, yaw, c_piece) of sum_i (k_i |a_i(x, y, yaw) - t_i| + c_piece(i) - phi_i)^2,
+/// with the offsets in closed form (for a pose, the best offset of a piece
+/// is its mean residual, negated) and NLopt's L-BFGS with the analytic
+/// gradient over the three pose coordinates. `travel[p]` is the antenna
+/// travel of piece p (m), for the correlation-aware covariance; empty: no
+/// inflation.
+PoseFit fit_pose(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& start,
+                 const PoseFitOptions& options, const std::vector<double>& travel = {});
+
+/// The cost (sum of squared residuals with the best offsets) and its
+/// gradient over (x, y, yaw) at `pose`; for tests and scoring.
+double pose_cost(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& pose,
+                 Eigen::Vector3d* gradient = nullptr);
+
+/// Each read's residual with the best offsets at `pose`, rad.
+std::vector<double> pose_residuals(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& pose);
+
+/// Where read `r`'s antenna is in the world when the anchor is at `pose`.
+Eigen::Vector2d antenna_in_world(const PoseFitRead& r, const core::Pose2D& pose);
+
+}  // namespace relock::rfid

@@ -1,0 +1,617 @@
+#include "relock/rfid/segment_pose_estimator.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "relock/core/error.h"
+#include "relock/rfid/phase_model.h"
+#include "relock/rfid/unwrap.h"
+#include "relock/rfid/window_smoother.h"
+
+namespace relock::rfid {
+
+void SegmentOptions::bind(core::IniSection& s) {
+  s.add("length_m", length_m, "antenna travel per segment")
+      .add("max_gap_s", max_gap_s, "a longer pause in one link's reads starts a new phase piece (own offset)")
+      .add("max_gap_m", max_gap_m, "so does more antenna travel between two reads (lambda / 8 at 866 MHz)")
+      .add("min_piece_reads", min_piece_reads, "shorter phase pieces are dropped")
+      .add("min_reads", min_reads, "reads in the current segment; fewer: no estimate")
+      .add("min_tags", min_tags, "reference tags in the window; fewer: no estimate")
+      .add("max_residual_rad", max_residual, "RMS phase residual; above: the estimate is rejected")
+      .add("max_position_std_m", max_position_std, "position std; above: rejected")
+      .add_degrees("max_yaw_std_deg", max_yaw_std, "heading std; above: rejected")
+      .add("gate_chi2", gate_chi2, "Mahalanobis^2 of a fit against the odometry prediction; above: rejected")
+      .add("max_tag_residual_rad", max_tag_residual, "RMS residual of one tag; above: it is left out, the fit redone")
+      .add("lost_after", lost_after, "consecutive gate rejections after which the global start runs again")
+      .add("odometry_std_xy", odometry_std_xy, "odometry position noise, m per sqrt(m) travelled (random walk)")
+      .add_degrees("odometry_std_yaw_deg", odometry_std_yaw, "odometry heading noise, deg per sqrt(m) travelled")
+      .add("initial_std_xy", initial_std_xy, "m, std of a given initial pose")
+      .add_degrees("initial_std_yaw_deg", initial_std_yaw, "std of a given initial heading")
+      .add("max_evaluations", fit.max_evaluations, "NLopt evaluations per fit")
+      .add("min_phase_std_rad", fit.min_phase_std, "floor of the residual std in the covariance")
+      .add("read_correlation_m", fit.read_correlation_m,
+           "reads closer than this along the path count once in the covariance (multipath is smooth)");
+}
+
+void SegmentOptions::validate(const std::string& source) const {
+  const auto positive = [&](const char* key, double v) {
+    if (!(v > 0)) throw Error(source + ": [segment] " + key + " must be > 0");
+  };
+  positive("length_m", length_m);
+  positive("max_gap_s", max_gap_s);
+  positive("max_gap_m", max_gap_m);
+  positive("max_residual_rad", max_residual);
+  positive("max_position_std_m", max_position_std);
+  positive("max_yaw_std_deg", max_yaw_std);
+  positive("gate_chi2", gate_chi2);
+  positive("max_tag_residual_rad", max_tag_residual);
+  positive("initial_std_xy", initial_std_xy);
+  positive("initial_std_yaw_deg", initial_std_yaw);
+  positive("min_phase_std_rad", fit.min_phase_std);
+  positive("read_correlation_m", fit.read_correlation_m);
+  if (odometry_std_xy < 0 || odometry_std_yaw < 0) throw Error(source + ": [segment] odometry_std_* must be >= 0");
+  if (min_piece_reads < 2) throw Error(source + ": [segment] min_piece_reads must be >= 2");
+  if (min_tags < 1) throw Error(source + ": [segment] min_tags must be >= 1");
+  if (lost_after < 1) throw Error(source + ": [segment] lost_after must be >= 1");
+  if (fit.max_evaluations < 10) throw Error(source + ": [segment] max_evaluations must be >= 10");
+}
+
+void WindowOptions::bind(core::IniSection& s) {
+  s.add("length_m", length_m, "travel of the previous segments fitted with the current one (0: none)")
+      .add("refit", refit,
+           "after each segment: joint (every segment pose of the window re-estimated together, odometry "
+           "between them) | rigid (the window as one rigid super-segment, as published) | none")
+      .add("phase_std_rad", phase_std, "phase noise and multipath: the weight of the reads in the joint window");
+}
+
+void WindowOptions::validate(const std::string& source) const {
+  if (!(length_m >= 0)) throw Error(source + ": [window] length_m must be >= 0");
+  if (refit != "joint" && refit != "rigid" && refit != "none")
+    throw Error(source + ": [window] refit: '" + refit + "' is not joint, rigid or none");
+  if (!(phase_std > 0)) throw Error(source + ": [window] phase_std_rad must be > 0");
+}
+
+// The fit data of a stretch of path: reads grouped per link into gap-free,
+// unwrapped pieces.
+struct SegmentPoseEstimator::Stretch {
+  std::vector<PoseFitRead> reads;
+  std::vector<int> reference;       // per read
+  std::vector<int> antenna;         // per read
+  std::vector<std::size_t> sample;  // per read
+  std::vector<std::size_t> placed;  // per read: index into reads_
+  std::vector<double> travel;       // per piece
+  std::size_t n_pieces = 0, moving = 0, tags = 0;
+};
+
+SegmentPoseEstimator::SegmentPoseEstimator(const core::TagMap& tags, core::AntennaMounts mounts, SegmentOptions segment,
+                                           WindowOptions window, GlobalStartOptions global,
+                                           std::optional<core::Pose2D> start)
+    : mounts_(std::move(mounts)), so_(segment), wo_(window), go_(global), start_(start) {
+  for (const auto& t : tags.tags()) {
+    roles_[t.epc] = t.role;
+    if (t.role != core::TagRole::kReference) continue;
+    reference_index_[t.epc] = static_cast<int>(references_.size());
+    references_.emplace_back(*t.x, *t.y, t.z.value_or(0.0));
+    reference_epcs_.push_back(t.epc);
+  }
+}
+
+void SegmentPoseEstimator::set_mounts(const core::AntennaMounts& mounts) { mounts_ = mounts; }
+
+void SegmentPoseEstimator::add_reads(const std::vector<core::RfidRead>& reads) {
+  for (const auto& r : reads) {
+    const auto role = roles_.find(r.epc);
+    if (role == roles_.end()) {
+      ++counts_.reads_unknown_epc;
+    } else if (role->second != core::TagRole::kReference) {
+      ++counts_.reads_target;
+    } else {
+      pending_.push_back(r);
+    }
+  }
+}
+
+core::Pose2D SegmentPoseEstimator::pose() const { return samples_.empty() ? core::Pose2D{} : samples_.back().world; }
+
+std::size_t SegmentPoseEstimator::window_start(std::size_t from_abs, double length) const {
+  const double limit = at(from_abs).travel - length;
+  std::size_t s = from_abs;
+  while (s > base_ && at(s - 1).travel >= limit - 1e-12) --s;
+  return s;
+}
+
+void SegmentPoseEstimator::place_pending() {
+  if (samples_.empty()) return;
+  std::stable_sort(pending_.begin(), pending_.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  std::size_t used = 0;
+  const double t_new = samples_.back().t;
+  for (; used < pending_.size() && pending_[used].t <= t_new; ++used) {
+    const auto& r = pending_[used];
+    int antenna = -1;
+    for (std::size_t a = 0; a < mounts_.size(); ++a)
+      if (mounts_[a].port == r.antenna) antenna = static_cast<int>(a);
+    if (antenna < 0 || r.t < samples_.front().t) {
+      ++counts_.reads_unplaced;
+      continue;
+    }
+    // The sample at or before the read: searched from the newest, where reads fall.
+    std::size_t s = newest();
+    while (s > base_ && at(s).t > r.t) --s;
+    if (s == newest()) s = newest() > base_ ? newest() - 1 : newest();
+    const double span = at(std::min(s + 1, newest())).t - at(s).t;
+    const double frac = span > 0 ? std::clamp((r.t - at(s).t) / span, 0.0, 1.0) : 0.0;
+    reads_.push_back({s, frac, reference_index_.at(r.epc), antenna, r.freq, r.phase, r.t});
+  }
+  pending_.erase(pending_.begin(), pending_.begin() + static_cast<long>(used));
+}
+
+SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std::size_t moving_from,
+                                                          const std::vector<char>& skip) const {
+  Stretch st;
+  const core::Pose2D anchor = at(newest()).world;
+  // Reads per link (reference, antenna, channel), in time order.
+  std::map<std::tuple<int, int, double>, std::vector<std::size_t>> links;
+  for (std::size_t i = 0; i < reads_.size(); ++i) {
+    const auto& r = reads_[i];
+    if (r.sample < first || r.sample >= newest() || (!skip.empty() && skip[r.reference])) continue;
+    links[{r.reference, r.antenna, r.freq}].push_back(i);
+  }
+  std::vector<char> tag_seen(references_.size(), 0);
+  for (const auto& [key, idx] : links) {
+    // Antenna positions at the reads, from the current pose estimates.
+    std::vector<Eigen::Vector2d> pos(idx.size());
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      const auto& r = reads_[idx[k]];
+      const core::Pose2D& w0 = at(r.sample).world;
+      const core::Pose2D step = core::relative(at(r.sample + 1).world, w0);
+      const core::Pose2D robot = core::compose(w0, {r.frac * step.x, r.frac * step.y, r.frac * step.yaw});
+      const auto& m = mounts_[r.antenna];
+      const core::Pose2D a = core::compose(robot, {m.x, m.y, m.yaw});
+      pos[k] = {a.x, a.y};
+    }
+    std::size_t begin = 0;
+    for (std::size_t k = 1; k <= idx.size(); ++k) {
+      const bool split = k == idx.size() || reads_[idx[k]].t - reads_[idx[k - 1]].t > so_.max_gap_s ||
+                         (pos[k] - pos[k - 1]).norm() > so_.max_gap_m;
+      if (!split) continue;
+      if (k - begin >= so_.min_piece_reads) {
+        std::vector<double> wrapped;
+        double travel = 0.0;
+        for (std::size_t j = begin; j < k; ++j) {
+          wrapped.push_back(reads_[idx[j]].phase);
+          if (j > begin) travel += (pos[j] - pos[j - 1]).norm();
+        }
+        const std::vector<double> phase = unwrap_phase(wrapped);
+        const int piece = static_cast<int>(st.n_pieces++);
+        st.travel.push_back(travel);
+        for (std::size_t j = begin; j < k; ++j) {
+          const auto& r = reads_[idx[j]];
+          PoseFitRead f;
+          f.moves = r.sample >= moving_from;
+          if (f.moves) {
+            const double c = std::cos(anchor.yaw), s = std::sin(anchor.yaw);
+            const Eigen::Vector2d d = pos[j - 0] - Eigen::Vector2d(anchor.x, anchor.y);
+            f.antenna = {c * d.x() + s * d.y(), -s * d.x() + c * d.y()};
+            ++st.moving;
+          } else {
+            f.antenna = pos[j];
+          }
+          f.antenna_z = mounts_[r.antenna].z;
+          f.tag = references_[r.reference];
+          f.wavenumber = 4.0 * M_PI / wavelength(r.freq);
+          f.phase = phase[j - begin];
+          f.piece = piece;
+          st.reads.push_back(f);
+          st.reference.push_back(r.reference);
+          st.antenna.push_back(r.antenna);
+          st.sample.push_back(r.sample);
+          st.placed.push_back(idx[j]);
+          tag_seen[r.reference] = 1;
+        }
+      }
+      begin = k;
+    }
+  }
+  st.tags = static_cast<std::size_t>(std::count(tag_seen.begin(), tag_seen.end(), 1));
+  return st;
+}
+
+void SegmentPoseEstimator::move_rigidly(std::size_t first, std::size_t last, const core::Pose2D& old_anchor,
+                                        const core::Pose2D& new_anchor) {
+  for (std::size_t s = first; s <= last; ++s) at(s).world = core::compose(new_anchor, core::relative(at(s).world, old_anchor));
+}
+
+void SegmentPoseEstimator::grow_covariance(double ds) {
+  const auto grow = [&](int i, double rate) { cov_(i, i) += rate * rate * ds; };
+  grow(0, so_.odometry_std_xy);
+  grow(1, so_.odometry_std_xy);
+  grow(2, so_.odometry_std_yaw);
+}
+
+namespace {
+
+double position_std(const Eigen::Matrix3d& c) {
+  return std::sqrt(std::max(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(c.topLeftCorner<2, 2>()).eigenvalues().maxCoeff(), 0.0));
+}
+
+}  // namespace
+
+std::vector<double> SegmentPoseEstimator::piece_weights(const std::vector<int>& reads, const std::vector<double>& travel) const {
+  // Reads within read_correlation_m of each other share their multipath
+  // error: a piece counts as travel / read_correlation_m independent reads.
+  std::vector<double> w(reads.size());
+  for (std::size_t p = 0; p < reads.size(); ++p) {
+    const double independent = std::max(1.0, std::min<double>(reads[p], travel[p] / so_.fit.read_correlation_m));
+    const double inflation = std::max(1.0, reads[p] / independent);
+    w[p] = 1.0 / (wo_.phase_std * wo_.phase_std * inflation);
+  }
+  return w;
+}
+
+SegmentEstimate SegmentPoseEstimator::fit_segment() {
+  const auto t0 = std::chrono::steady_clock::now();
+  SegmentEstimate est;
+  est.t = at(newest()).t;
+  const core::Pose2D prediction = at(newest()).world;
+  est.pose = prediction;
+  est.covariance = cov_;
+  const std::size_t first = window_start(segment_start_, wo_.length_m);
+  const auto finish = [&](SegmentEstimate& e) -> SegmentEstimate& {
+    e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++counts_.segments;
+    if (e.accepted) {
+      ++counts_.accepted;
+    } else {
+      ++counts_.rejected[e.reason];
+    }
+    return e;
+  };
+
+  std::vector<char> skip(references_.size(), 0);
+  Stretch st;
+  PoseFit f;
+  for (int round = 0;; ++round) {
+    st = build(first, segment_start_, skip);
+    if (st.moving < so_.min_reads) {
+      est.reason = "too few reference reads in the segment";
+      push_anchor();
+      return finish(est);
+    }
+    if (st.tags < so_.min_tags) {
+      est.reason = "too few reference tags in the window";
+      push_anchor();
+      return finish(est);
+    }
+    f = fit_pose(st.reads, st.n_pieces, prediction, so_.fit, st.travel);
+    // At most one tag per fit, and only while three remain: with fewer,
+    // leaving tags out lets any pose fit.
+    if (round >= 1 || st.tags < std::max(3u, so_.min_tags + 1)) break;
+    // A tag whose phases the best pose cannot explain (moved since its
+    // survey, a strong reflection) is left out rather than allowed to pull.
+    const std::vector<double> res = pose_residuals(st.reads, st.n_pieces, f.pose);
+    std::vector<double> sum(references_.size(), 0.0);
+    std::vector<std::size_t> n(references_.size(), 0);
+    for (std::size_t i = 0; i < res.size(); ++i) sum[st.reference[i]] += res[i] * res[i], n[st.reference[i]]++;
+    int worst = -1;
+    double worst_rms = so_.max_tag_residual;
+    for (std::size_t r = 0; r < references_.size(); ++r)
+      if (n[r] && std::sqrt(sum[r] / n[r]) > worst_rms) worst = static_cast<int>(r), worst_rms = std::sqrt(sum[r] / n[r]);
+    if (worst < 0) break;
+    skip[worst] = 1;
+    ++counts_.tags_left_out;
+    est.reason += (est.reason.empty() ? "" : "; ") + ("tag " + reference_epcs_[worst] + " left out");
+  }
+  est.rms = f.rms;
+  est.n_reads = st.reads.size();
+  est.n_tags = st.tags;
+  const auto quality = [&](const PoseFit& fit) -> std::string {
+    if (!(fit.rms <= so_.max_residual)) return "phase residual too large";
+    if (!(position_std(fit.covariance) <= so_.max_position_std)) return "position std too large";
+    if (!(std::sqrt(std::max(fit.covariance(2, 2), 0.0)) <= so_.max_yaw_std)) return "heading std too large";
+    return {};
+  };
+  const bool joint = wo_.refit == "joint";
+  const std::string q = quality(f);
+  // In the joint window a weakly determined segment still counts: the
+  // odometry to its neighbours carries it. A bad residual never does.
+  if (!q.empty() && !(joint && q != "phase residual too large")) {
+    est.reason = q;
+    // Phases the estimate cannot explain: bad data, or a wrong fix. A
+    // streak of them sends the global start looking (cheap when it fails).
+    if (q == "phase residual too large" && doubt()) return finish(est);
+    push_anchor();
+    return finish(est);
+  }
+  const Eigen::Vector3d d(f.pose.x - prediction.x, f.pose.y - prediction.y, core::wrap_to_pi(f.pose.yaw - prediction.yaw));
+  const Eigen::Matrix3d S = cov_ + f.covariance;
+  if (!(d.dot(S.ldlt().solve(d)) <= so_.gate_chi2)) {
+    est.reason = "inconsistent with the odometry (gate)";
+    if (!doubt()) push_anchor();
+    return finish(est);
+  }
+  if (doubts_ > 0) --doubts_;
+  if (joint) {
+    push_anchor();
+    if (!smooth(q.empty() ? f.pose : prediction, est, skip)) return finish(est);
+    est.accepted = true;
+    return finish(est);
+  }
+  move_rigidly(segment_start_ + 1, newest(), prediction, f.pose);
+  PoseFit final_fit = f;
+  if (wo_.refit == "rigid" && first < segment_start_) {
+    const Stretch all = build(first, first, skip);
+    const PoseFit r = fit_pose(all.reads, all.n_pieces, f.pose, so_.fit, all.travel);
+    if (quality(r).empty()) {
+      move_rigidly(first, newest(), f.pose, r.pose);
+      final_fit = r;
+      est.n_reads = all.reads.size();
+    }
+  }
+  cov_ = final_fit.covariance;
+  est.pose = final_fit.pose;
+  est.covariance = final_fit.covariance;
+  est.rms = final_fit.rms;
+  est.accepted = true;
+  return finish(est);
+}
+
+bool SegmentPoseEstimator::doubt() {
+  // A leaky count of segments whose phases contradict the estimate: when
+  // they outweigh the agreeing ones by lost_after, the estimate is lost and
+  // the global start takes over on the latest path.
+  if (++doubts_ < so_.lost_after) return false;
+  tracking_ = false;
+  search_start_ = window_start(newest(), go_.max_travel_m);
+  last_attempt_travel_ = -1e300;
+  doubts_ = 0;
+  ++counts_.lost;
+  anchors_.clear();
+  anchor_cov_.clear();
+  return true;
+}
+
+void SegmentPoseEstimator::start_anchors(std::size_t first) {
+  anchors_.clear();
+  anchor_cov_.clear();
+  // Anchors every segment length along the path already placed, so that
+  // the joint window has its previous segments at once.
+  std::size_t last = first;
+  anchors_.push_back(first);
+  for (std::size_t s = first + 1; s <= newest(); ++s)
+    if (at(s).travel - at(last).travel >= so_.length_m || s == newest()) {
+      if (s != anchors_.back()) anchors_.push_back(s);
+      last = s;
+    }
+  anchor_cov_.assign(anchors_.size(), cov_);
+  prior_pose_ = at(anchors_.front()).world;
+  prior_cov_ = cov_;
+}
+
+void SegmentPoseEstimator::push_anchor() {
+  if (anchors_.empty() || anchors_.back() != newest()) {
+    anchors_.push_back(newest());
+    anchor_cov_.push_back(cov_);
+  }
+  // Keep the anchors of the window: the oldest at or before its start.
+  const double limit = at(newest()).travel - wo_.length_m;
+  while (anchors_.size() > 2 && at(anchors_[1]).travel <= limit) {
+    anchors_.pop_front();
+    anchor_cov_.pop_front();
+    // The new oldest keeps what the last solve knew of it as its prior.
+    prior_pose_ = at(anchors_.front()).world;
+    prior_cov_ = anchor_cov_.front();
+  }
+}
+
+bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEstimate& est, const std::vector<char>& skip) {
+  const std::size_t A0 = anchors_.front();
+  const Stretch st = build(A0, A0, skip);
+  WindowProblem pb;
+  const std::size_t M = anchors_.size();
+  for (std::size_t j = 0; j < M; ++j) pb.poses.push_back(at(anchors_[j]).world);
+  pb.poses.back() = current_guess;
+  pb.odometry.resize(M);
+  pb.odometry_information.resize(M);
+  for (std::size_t j = 1; j < M; ++j) {
+    pb.odometry[j] = core::relative(at(anchors_[j]).odometry, at(anchors_[j - 1]).odometry);
+    const double ds = std::max(at(anchors_[j]).travel - at(anchors_[j - 1]).travel, 1e-3);
+    const double vxy = so_.odometry_std_xy * so_.odometry_std_xy * ds, vyaw = so_.odometry_std_yaw * so_.odometry_std_yaw * ds;
+    pb.odometry_information[j] = Eigen::Vector3d(1 / vxy, 1 / vxy, 1 / vyaw).asDiagonal();
+  }
+  pb.prior = prior_pose_;
+  pb.prior_information = prior_cov_.inverse();
+  // Each read hangs off the anchor that ends its segment, by the odometry.
+  std::vector<int> piece_reads(st.n_pieces, 0);
+  for (std::size_t i = 0; i < st.reads.size(); ++i) {
+    const auto& r = reads_[st.placed[i]];
+    std::size_t j = 1;
+    while (j < M && anchors_[j] < r.sample + 1) ++j;
+    if (j >= M) continue;
+    const core::Pose2D& o0 = at(r.sample).odometry;
+    const core::Pose2D step = core::relative(at(r.sample + 1).odometry, o0);
+    const core::Pose2D odo = core::compose(o0, {r.frac * step.x, r.frac * step.y, r.frac * step.yaw});
+    const auto& m = mounts_[r.antenna];
+    const core::Pose2D a = core::compose(core::relative(odo, at(anchors_[j]).odometry), {m.x, m.y, m.yaw});
+    PoseFitRead f = st.reads[i];
+    f.moves = true;
+    f.antenna = {a.x, a.y};
+    pb.reads.push_back(f);
+    pb.segment.push_back(static_cast<int>(j));
+    piece_reads[f.piece]++;
+  }
+  pb.n_pieces = st.n_pieces;
+  pb.piece_weight = piece_weights(piece_reads, st.travel);
+  const WindowSolution sol = smooth_window(pb);
+  const Eigen::Matrix3d cov = sol.covariance.bottomRightCorner<3, 3>();
+  est.rms = sol.rms;
+  est.n_reads = pb.reads.size();
+  if (!(sol.rms <= so_.max_residual)) {
+    est.reason = "window: phase residual too large";
+    return false;
+  }
+  if (!(position_std(cov) <= so_.max_position_std)) {
+    est.reason = "window: position std too large";
+    return false;
+  }
+  // Place every sample from its segment's anchor by the odometry; those
+  // before the window follow its oldest anchor rigidly.
+  const core::Pose2D old0 = at(A0).world;
+  for (std::size_t s = base_; s < A0; ++s) at(s).world = core::compose(sol.poses[0], core::relative(at(s).world, old0));
+  std::size_t j = 0;
+  for (std::size_t s = A0; s <= newest(); ++s) {
+    while (anchors_[j] < s) ++j;
+    at(s).world = core::compose(sol.poses[j], core::relative(at(s).odometry, at(anchors_[j]).odometry));
+  }
+  for (std::size_t k = 0; k < M; ++k) anchor_cov_[k] = sol.covariance.block<3, 3>(3 * k, 3 * k);
+  cov_ = cov;
+  est.pose = sol.poses.back();
+  est.covariance = cov;
+  return true;
+}
+
+std::optional<SegmentEstimate> SegmentPoseEstimator::try_global() {
+  const auto t0 = std::chrono::steady_clock::now();
+  last_attempt_travel_ = at(newest()).travel;
+  ++counts_.global_attempts;
+  const std::size_t first = std::max(search_start_, window_start(newest(), go_.max_travel_m));
+  const Stretch st = build(first, first, {});
+  const core::Pose2D anchor = at(newest()).world;
+
+  GlobalStartProblem pb;
+  pb.reads = st.reads;
+  pb.n_pieces = st.n_pieces;
+  pb.piece_travel = st.travel;
+  {
+    std::vector<int> n(st.n_pieces, 0);
+    for (const auto& r : st.reads) n[r.piece]++;
+    pb.piece_weight = piece_weights(n, st.travel);
+  }
+  pb.references = references_;
+  pb.mounts = mounts_;
+  pb.reads_per_antenna.assign(mounts_.size(), 0);
+  // Detection bins along the path, each as long as go_.bin_m of travel.
+  std::vector<std::size_t> bin_of(samples_.size(), 0);
+  double bin_start = at(first).travel;
+  std::size_t bin_first = first;
+  const auto close_bin = [&](std::size_t last) {
+    DetectionBin b;
+    b.robot = core::relative(at((bin_first + last) / 2).world, anchor);
+    b.read.assign(mounts_.size(), std::vector<char>(references_.size(), 0));
+    pb.bins.push_back(std::move(b));
+  };
+  for (std::size_t s = first; s <= newest(); ++s) {
+    if (at(s).travel - bin_start >= go_.bin_m && s > bin_first) {
+      close_bin(s - 1);
+      bin_start = at(s).travel;
+      bin_first = s;
+    }
+    bin_of[s - base_] = pb.bins.size();
+  }
+  close_bin(newest());
+  std::vector<char> seen(references_.size(), 0);
+  for (std::size_t i = 0; i < st.reads.size(); ++i) {
+    pb.bins[bin_of[st.sample[i] - base_]].read[st.antenna[i]][st.reference[i]] = 1;
+    pb.reads_per_antenna[st.antenna[i]]++;
+    seen[st.reference[i]] = 1;
+  }
+  for (std::size_t r = 0; r < references_.size(); ++r)
+    if (seen[r]) pb.read_references.push_back(r);
+
+  const GlobalStartResult g = solve_global_start(pb, go_, so_.fit, so_.max_residual);
+  counts_.last_margin = g.margin;
+  SegmentEstimate est;
+  est.global = true;
+  est.t = at(newest()).t;
+  est.margin = g.margin;
+  est.n_reads = st.reads.size();
+  est.n_tags = st.tags;
+  est.rms = g.fix.rms;
+  est.pose = g.fix.pose;
+  est.covariance = g.fix.covariance;
+  std::string why = g.reason;
+  if (g.found && !(position_std(g.fix.covariance) <= so_.max_position_std)) why = "position std too large";
+  est.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!why.empty() || !g.found) {
+    est.reason = "global start: " + why;
+    ++counts_.rejected[est.reason];
+    return est;
+  }
+  move_rigidly(first, newest(), anchor, g.fix.pose);
+  tracking_ = true;
+  segment_start_ = newest();
+  cov_ = g.fix.covariance;
+  start_anchors(first);
+  doubts_ = 0;
+  fixed_path_.clear();
+  for (std::size_t s = first; s <= newest(); ++s) fixed_path_.push_back({at(s).t, at(s).world});
+  ++counts_.global_fixes;
+  est.accepted = true;
+  return est;
+}
+
+void SegmentPoseEstimator::trim() {
+  std::size_t keep = tracking_ ? window_start(segment_start_, wo_.length_m) : window_start(newest(), go_.max_travel_m);
+  if (tracking_ && !anchors_.empty()) keep = std::min(keep, anchors_.front());
+  if (!tracking_) search_start_ = std::max(search_start_, keep);
+  const std::size_t from = keep > base_ ? keep - 1 : base_;  // one more: reads interpolate from it
+  while (base_ < from) {
+    samples_.pop_front();
+    ++base_;
+  }
+  while (!reads_.empty() && reads_.front().sample < base_) reads_.pop_front();
+}
+
+std::optional<SegmentEstimate> SegmentPoseEstimator::add_odometry(double t, const core::Pose2D& odometry) {
+  if (!samples_.empty() && !(t > samples_.back().t)) return std::nullopt;
+  if (samples_.empty()) {
+    samples_.push_back({t, odometry, start_.value_or(core::Pose2D{}), 0.0});
+    if (start_) {
+      tracking_ = true;
+      segment_start_ = newest();
+      cov_ = Eigen::Vector3d(so_.initial_std_xy * so_.initial_std_xy, so_.initial_std_xy * so_.initial_std_xy,
+                             so_.initial_std_yaw * so_.initial_std_yaw)
+                 .asDiagonal();
+      start_anchors(newest());
+    } else {
+      search_start_ = newest();
+    }
+  } else {
+    const Sample& prev = samples_.back();
+    const core::Pose2D inc = core::relative(odometry, prev.odometry);
+    double reach = 0.0;  // the farthest antenna from the robot's centre sets the travel of a turn
+    for (const auto& m : mounts_) reach = std::max(reach, std::hypot(m.x, m.y));
+    const double ds = std::hypot(inc.x, inc.y) + reach * std::abs(inc.yaw);
+    samples_.push_back({t, odometry, core::compose(prev.world, inc), prev.travel + ds});
+    if (tracking_) grow_covariance(ds);
+  }
+  place_pending();
+  std::optional<SegmentEstimate> out;
+  const double travel = samples_.back().travel;
+  if (!tracking_) {
+    if (travel - at(search_start_).travel >= go_.initial_travel_m && travel - last_attempt_travel_ >= go_.retry_m)
+      out = try_global();
+  } else if (travel - at(segment_start_).travel >= so_.length_m) {
+    out = fit_segment();
+    if (tracking_) segment_start_ = newest();
+  }
+  trim();
+  return out;
+}
+
+void SegmentPoseEstimator::reanchor(const core::Pose2D& pose, const Eigen::Matrix3d& covariance) {
+  if (samples_.empty()) return;
+  const core::Pose2D old = at(newest()).world;
+  move_rigidly(base_, newest(), old, pose);
+  prior_pose_ = core::compose(pose, core::relative(prior_pose_, old));
+  cov_ = covariance;
+  if (!tracking_) {
+    tracking_ = true;
+    segment_start_ = newest();
+    start_anchors(newest());
+  }
+}
+
+}  // namespace relock::rfid

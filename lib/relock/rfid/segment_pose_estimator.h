@@ -1,0 +1,188 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <deque>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "relock/core/antenna.h"
+#include "relock/core/ini_section.h"
+#include "relock/core/pose_measurement.h"
+#include "relock/core/rfid_read.h"
+#include "relock/core/tag.h"
+#include "relock/rfid/global_start.h"
+#include "relock/rfid/pose_fit.h"
+
+namespace relock::rfid {
+
+/// [segment]: the segment fit and when to trust it.
+struct SegmentOptions {
+  double length_m = 0.15;         // antenna travel per segment
+  double max_gap_s = 0.5;         // a longer pause in a link's reads starts a new phase piece
+  double max_gap_m = 0.04;        // so does more antenna travel (lambda / 8 at 866 MHz)
+  unsigned min_piece_reads = 5;   // shorter pieces are dropped (their offset would absorb them)
+  unsigned min_reads = 20;        // reads in the current segment; fewer: no estimate
+  unsigned min_tags = 2;          // reference tags in the window
+  double max_residual = 0.6;      // rad, RMS; above: rejected
+  double max_position_std = 0.10; // m
+  double max_yaw_std = 5.0 * M_PI / 180;
+  double gate_chi2 = 16.27;       // Mahalanobis^2 of the fit against the prediction (3 dof, 99.9 %)
+  double max_tag_residual = 0.8;  // rad, RMS of one tag; above: that tag is left out and the fit redone
+  unsigned lost_after = 4;        // contradicting segments (gate, residual) in excess of agreeing ones: lost
+  // Odometry noise as a random walk over the travel (std per sqrt(m)): the
+  // covariance's growth between fixes and the weight of the odometry
+  // between segments in the joint window.
+  double odometry_std_xy = 0.02;                // m per sqrt(m)
+  double odometry_std_yaw = 6.0 * M_PI / 180;   // rad per sqrt(m)
+  double initial_std_xy = 0.05;   // m, around a given start
+  double initial_std_yaw = 2.0 * M_PI / 180;
+  PoseFitOptions fit;
+
+  void bind(core::IniSection& s);
+  void validate(const std::string& source) const;
+};
+
+/// [window]: the previous segments fitted with the current one.
+struct WindowOptions {
+  double length_m = 1.0;      // travel of the previous segments taken into the fit
+  // After each segment: "joint" re-estimates every segment pose of the
+  // window together (odometry between them, a prior on the oldest);
+  // "rigid" refits the window as one rigid super-segment (as published);
+  // "none" keeps the chain.
+  std::string refit = "joint";
+  double phase_std = 0.15;    // rad: phase noise and multipath, the weight of the reads in "joint"
+
+  void bind(core::IniSection& s);
+  void validate(const std::string& source) const;
+};
+
+/// One segment's outcome.
+struct SegmentEstimate {
+  double t = 0.0;                  // the segment's newest odometry sample: the pose is the robot's then
+  core::Pose2D pose;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();
+  bool accepted = false;
+  bool global = false;             // a global-start fix rather than a segment
+  std::string reason;              // why rejected, or notes ("tag ... left out")
+  double rms = 0.0;                // rad
+  std::size_t n_reads = 0, n_tags = 0;
+  double margin = 0.0;             // global fixes: over the runner-up
+  double seconds = 0.0;            // fit time
+
+  core::PoseMeasurement measurement() const { return {t, pose, covariance}; }
+};
+
+/// What the estimator saw, for the run's summary.
+struct EstimatorCounts {
+  std::size_t segments = 0, accepted = 0;
+  std::map<std::string, std::size_t> rejected;  // reason -> count
+  std::size_t global_attempts = 0, global_fixes = 0, lost = 0;
+  std::size_t tags_left_out = 0;           // a tag's reads dropped from a fit for their residual
+  std::size_t reads_unknown_epc = 0;       // EPCs in no tag list
+  std::size_t reads_target = 0;            // target tags' reads (not used for the robot)
+  std::size_t reads_unplaced = 0;          // before the first odometry sample, or from a port without a mount
+  double last_margin = 0.0;                // of the last global attempt
+};
+
+/// RFID robot localization from reference-tag phase and odometry (the
+/// published segment method). The path is cut into segments of
+/// `length_m` of travel; a segment's shape comes from the odometry, its
+/// pose (that of its newest sample) is fitted to the unwrapped phases of the
+/// reference tags read in it and in the previous `window.length_m` of path,
+/// those placed at their estimated poses; then the window is refitted as
+/// one rigid super-segment. Before the first fix (or once lost), the global
+/// start runs on the path travelled so far. Between segments the pose
+/// follows the odometry and its covariance grows.
+class SegmentPoseEstimator {
+ public:
+  /// `start`: the known initial pose, or nullopt for a global start.
+  SegmentPoseEstimator(const core::TagMap& tags, core::AntennaMounts mounts, SegmentOptions segment,
+                       WindowOptions window, GlobalStartOptions global, std::optional<core::Pose2D> start);
+
+  /// Mounts, when they come with the recording rather than the constructor.
+  void set_mounts(const core::AntennaMounts& mounts);
+  bool has_mounts() const { return !mounts_.empty(); }
+  /// Buffers reads until the odometry covers their time.
+  void add_reads(const std::vector<core::RfidRead>& reads);
+  /// One odometry sample (the accumulated odometry pose); returns the
+  /// segment's or global start's outcome when one completes with it.
+  std::optional<SegmentEstimate> add_odometry(double t, const core::Pose2D& odometry);
+
+  bool localized() const { return tracking_; }
+  /// The pose at the newest odometry sample (valid when localized).
+  core::Pose2D pose() const;
+  Eigen::Matrix3d covariance() const { return cov_; }
+  /// Times and poses of the samples the last global fix placed (from its
+  /// search start to now): the path before the fix, for a trajectory.
+  const std::vector<core::TimedPose2D>& fixed_path() const { return fixed_path_; }
+  /// Moves the window rigidly so that the newest sample is at `pose`
+  /// (a filter's estimate, in fused tracking); the estimator is then localized.
+  void reanchor(const core::Pose2D& pose, const Eigen::Matrix3d& covariance);
+
+  const EstimatorCounts& counts() const { return counts_; }
+
+ private:
+  struct Sample {
+    double t;
+    core::Pose2D odometry, world;
+    double travel;  // cumulative antenna travel, m
+  };
+  struct PlacedRead {
+    std::size_t sample;  // absolute index of the sample before the read (or at it)
+    double frac;         // towards the next one
+    int reference;       // index into references_
+    int antenna;         // index into mounts_
+    double freq, phase, t;
+  };
+  struct Stretch;  // fit data built from a range of samples
+
+  Sample& at(std::size_t abs) { return samples_[abs - base_]; }
+  const Sample& at(std::size_t abs) const { return samples_[abs - base_]; }
+  std::size_t newest() const { return base_ + samples_.size() - 1; }
+  std::size_t window_start(std::size_t from_abs, double length) const;
+  void place_pending();
+  Stretch build(std::size_t first, std::size_t moving_from, const std::vector<char>& skip_reference) const;
+  void move_rigidly(std::size_t first, std::size_t last, const core::Pose2D& old_anchor, const core::Pose2D& new_anchor);
+  std::optional<SegmentEstimate> try_global();
+  SegmentEstimate fit_segment();
+  void grow_covariance(double ds);
+  void trim();
+  bool doubt();
+  std::vector<double> piece_weights(const std::vector<int>& reads_per_piece, const std::vector<double>& travel) const;
+
+  std::vector<Eigen::Vector3d> references_;
+  std::vector<std::string> reference_epcs_;
+  std::map<std::string, int> reference_index_;
+  std::map<std::string, core::TagRole> roles_;
+  core::AntennaMounts mounts_;
+  SegmentOptions so_;
+  WindowOptions wo_;
+  GlobalStartOptions go_;
+  std::optional<core::Pose2D> start_;
+
+  std::deque<Sample> samples_;
+  std::size_t base_ = 0;
+  std::deque<PlacedRead> reads_;
+  // Joint window: the segment anchors (absolute sample indices, oldest
+  // first), each one's marginal covariance, and the prior on the oldest.
+  std::deque<std::size_t> anchors_;
+  std::deque<Eigen::Matrix3d> anchor_cov_;
+  core::Pose2D prior_pose_;
+  Eigen::Matrix3d prior_cov_ = Eigen::Matrix3d::Identity();
+  void start_anchors(std::size_t first);
+  void push_anchor();
+  bool smooth(const core::Pose2D& current_guess, SegmentEstimate& est, const std::vector<char>& skip);
+  std::vector<core::RfidRead> pending_;
+  bool tracking_ = false;
+  std::size_t search_start_ = 0, segment_start_ = 0;
+  double last_attempt_travel_ = -1e300;
+  unsigned doubts_ = 0;
+  Eigen::Matrix3d cov_ = Eigen::Matrix3d::Identity();
+  std::vector<core::TimedPose2D> fixed_path_;
+  EstimatorCounts counts_;
+};
+
+}  // namespace relock::rfid

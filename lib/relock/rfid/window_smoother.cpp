@@ -1,0 +1,139 @@
+#include "relock/rfid/window_smoother.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+namespace relock::rfid {
+namespace {
+
+Eigen::Vector3d odometry_residual(const core::Pose2D& a, const core::Pose2D& b, const core::Pose2D& z) {
+  const core::Pose2D r = core::relative(b, a);
+  return {r.x - z.x, r.y - z.y, core::wrap_to_pi(r.yaw - z.yaw)};
+}
+
+Eigen::Vector3d prior_residual(const core::Pose2D& x, const core::Pose2D& mu) {
+  return {x.x - mu.x, x.y - mu.y, core::wrap_to_pi(x.yaw - mu.yaw)};
+}
+
+// Phase residuals (offsets at their optimum) and, when asked, each read's
+// derivative over its anchor's pose.
+void phase_terms(const WindowProblem& pb, const std::vector<core::Pose2D>& x, std::vector<double>& e,
+                 std::vector<Eigen::Vector3d>* jac) {
+  const std::size_t n = pb.reads.size();
+  e.resize(n);
+  if (jac) jac->resize(n);
+  std::vector<double> sum(pb.n_pieces, 0.0);
+  std::vector<std::size_t> count(pb.n_pieces, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& r = pb.reads[i];
+    const core::Pose2D& p = x[pb.segment[i]];
+    const Eigen::Vector2d a = antenna_in_world(r, p);
+    const Eigen::Vector3d diff(a.x() - r.tag.x(), a.y() - r.tag.y(), r.antenna_z - r.tag.z());
+    const double d = std::max(diff.norm(), 1e-9);
+    e[i] = r.wavenumber * d - r.phase;
+    sum[r.piece] += e[i];
+    count[r.piece]++;
+    if (jac) {
+      const double gx = r.wavenumber * diff.x() / d, gy = r.wavenumber * diff.y() / d;
+      (*jac)[i] = {gx, gy, -gx * (a.y() - p.y) + gy * (a.x() - p.x)};
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) e[i] -= sum[pb.reads[i].piece] / static_cast<double>(count[pb.reads[i].piece]);
+}
+
+}  // namespace
+
+double window_cost(const WindowProblem& pb, const std::vector<core::Pose2D>& x) {
+  std::vector<double> e;
+  phase_terms(pb, x, e, nullptr);
+  double f = 0.0;
+  for (std::size_t i = 0; i < e.size(); ++i) f += pb.piece_weight[pb.reads[i].piece] * e[i] * e[i];
+  for (std::size_t j = 1; j < x.size(); ++j) {
+    const Eigen::Vector3d r = odometry_residual(x[j - 1], x[j], pb.odometry[j]);
+    f += r.dot(pb.odometry_information[j] * r);
+  }
+  const Eigen::Vector3d r0 = prior_residual(x[0], pb.prior);
+  return f + r0.dot(pb.prior_information * r0);
+}
+
+WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {
+  const std::size_t M = pb.poses.size(), D = 3 * M;
+  std::vector<core::Pose2D> x = pb.poses;
+  double cost = window_cost(pb, x), lambda = 1e-3;
+  Eigen::MatrixXd H(D, D);
+  Eigen::VectorXd g(D);
+  std::vector<double> e;
+  std::vector<Eigen::Vector3d> jac;
+  const auto linearize = [&]() {
+    H.setZero();
+    g.setZero();
+    phase_terms(pb, x, e, &jac);
+    // Per piece: sum (J_i - m)(J_i - m)^T = sum J_i J_i^T - n m m^T, m the
+    // mean row (dense over the anchors the piece touches).
+    std::vector<Eigen::VectorXd> mean(pb.n_pieces, Eigen::VectorXd::Zero(D));
+    std::vector<std::size_t> count(pb.n_pieces, 0);
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      const int p = pb.reads[i].piece;
+      const double w = pb.piece_weight[p];
+      const int k = 3 * pb.segment[i];
+      H.block<3, 3>(k, k) += w * jac[i] * jac[i].transpose();
+      g.segment<3>(k) += w * jac[i] * e[i];
+      mean[p].segment<3>(k) += jac[i];
+      count[p]++;
+    }
+    for (std::size_t p = 0; p < pb.n_pieces; ++p)
+      if (count[p]) H -= pb.piece_weight[p] / static_cast<double>(count[p]) * mean[p] * mean[p].transpose();
+    for (std::size_t j = 1; j < M; ++j) {
+      const auto &a = x[j - 1], &b = x[j];
+      const Eigen::Vector3d r = odometry_residual(a, b, pb.odometry[j]);
+      const double c = std::cos(a.yaw), s = std::sin(a.yaw), dx = b.x - a.x, dy = b.y - a.y;
+      Eigen::Matrix3d Ja, Jb;
+      Ja << -c, -s, -s * dx + c * dy, s, -c, -c * dx - s * dy, 0, 0, -1;
+      Jb << c, s, 0, -s, c, 0, 0, 0, 1;
+      const Eigen::Matrix3d& W = pb.odometry_information[j];
+      const int ka = 3 * static_cast<int>(j - 1), kb = 3 * static_cast<int>(j);
+      H.block<3, 3>(ka, ka) += Ja.transpose() * W * Ja;
+      H.block<3, 3>(kb, kb) += Jb.transpose() * W * Jb;
+      H.block<3, 3>(ka, kb) += Ja.transpose() * W * Jb;
+      H.block<3, 3>(kb, ka) += Jb.transpose() * W * Ja;
+      g.segment<3>(ka) += Ja.transpose() * W * r;
+      g.segment<3>(kb) += Jb.transpose() * W * r;
+    }
+    H.block<3, 3>(0, 0) += pb.prior_information;
+    g.segment<3>(0) += pb.prior_information * prior_residual(x[0], pb.prior);
+  };
+  int it = 0;
+  for (; it < max_iterations; ++it) {
+    linearize();
+    bool improved = false;
+    for (int tries = 0; tries < 8 && !improved; ++tries) {
+      Eigen::MatrixXd A = H;
+      A.diagonal() += lambda * (H.diagonal().array() + 1e-9).matrix();
+      const Eigen::VectorXd dx = A.ldlt().solve(-g);
+      std::vector<core::Pose2D> trial = x;
+      for (std::size_t j = 0; j < M; ++j)
+        trial[j] = {x[j].x + dx[3 * j], x[j].y + dx[3 * j + 1], core::wrap_to_pi(x[j].yaw + dx[3 * j + 2])};
+      const double c = window_cost(pb, trial);
+      if (c < cost) {
+        improved = true;
+        const double gain = cost - c;
+        x = trial, cost = c, lambda = std::max(lambda / 3, 1e-9);
+        if (gain < 1e-10 * (1 + cost) || dx.lpNorm<Eigen::Infinity>() < 1e-7) it = max_iterations;
+      } else {
+        lambda *= 5;
+      }
+    }
+    if (!improved) break;
+  }
+  linearize();
+  WindowSolution out;
+  out.poses = x;
+  out.iterations = it;
+  out.covariance = H.ldlt().solve(Eigen::MatrixXd::Identity(D, D));
+  double ss = 0.0;
+  for (double v : e) ss += v * v;
+  out.rms = e.empty() ? 0.0 : std::sqrt(ss / static_cast<double>(e.size()));
+  return out;
+}
+
+}  // namespace relock::rfid

@@ -1,0 +1,44 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <vector>
+
+#include "relock/core/pose.h"
+#include "relock/rfid/pose_fit.h"
+
+namespace relock::rfid {
+
+/// The window of segments as one joint problem: a pose per segment anchor
+/// X_0 .. X_M, odometry between consecutive anchors, a prior on X_0 (what
+/// earlier windows knew of it), and the reference-tag phase reads, each
+/// hanging off its segment's anchor by the odometry inside that segment
+/// (a short stretch, where odometry is good).
+struct WindowProblem {
+  std::vector<core::Pose2D> poses;      // initial X_0 .. X_M
+  std::vector<core::Pose2D> odometry;   // [j]: X_j in X_{j-1}'s frame by odometry, j = 1..M ([0] unused)
+  std::vector<Eigen::Matrix3d> odometry_information;  // [j], j = 1..M
+  core::Pose2D prior;                   // on X_0
+  Eigen::Matrix3d prior_information = Eigen::Matrix3d::Identity();
+  std::vector<PoseFitRead> reads;       // `antenna` in the frame of segment[i]'s anchor
+  std::vector<int> segment;             // per read: its anchor's index in poses
+  std::size_t n_pieces = 0;
+  std::vector<double> piece_weight;     // 1 / (phase variance x reads per independent read)
+};
+
+struct WindowSolution {
+  std::vector<core::Pose2D> poses;
+  Eigen::MatrixXd covariance;  // over all poses, 3 per anchor
+  double rms = 0.0;            // phase residual, rad
+  int iterations = 0;
+};
+
+/// Levenberg-Marquardt over the anchors' poses; the phase offsets are
+/// eliminated in closed form as in fit_pose (each piece's Jacobian rows
+/// centred on their mean: the Schur complement).
+WindowSolution smooth_window(const WindowProblem& problem, int max_iterations = 15);
+
+/// The cost smooth_window minimizes (for tests).
+double window_cost(const WindowProblem& problem, const std::vector<core::Pose2D>& poses);
+
+}  // namespace relock::rfid

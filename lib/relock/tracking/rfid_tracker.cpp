@@ -1,0 +1,42 @@
+#include "relock/tracking/rfid_tracker.h"
+
+#include <chrono>
+
+namespace relock::tracking {
+
+RfidTracker::RfidTracker(const core::TagMap& tags, core::AntennaMounts mounts, const RfidTrackingOptions& o,
+                         std::optional<core::Pose2D> start)
+    : estimator_(tags, std::move(mounts), o.segment, o.window, o.global, start) {}
+
+void RfidTracker::process(const io::RawlogEvent& event) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (const auto* r = std::get_if<io::RfidEvent>(&event)) {
+    if (!estimator_.has_mounts() && !r->antennas.empty()) estimator_.set_mounts(r->antennas);
+    estimator_.add_reads(r->reads);
+  } else if (const auto* o = std::get_if<io::OdometryEvent>(&event)) {
+    const double t = o->sample.t;
+    if (!(t > last_odo_t_)) {
+      report_.warnings["odometry time not increasing"]++;
+    } else {
+      if (last_odo_t_ > -1e300 && t - last_odo_t_ > 1.0) report_.warnings["odometry time jumps over 1 s"]++;
+      last_odo_t_ = t;
+      if (auto e = estimator_.add_odometry(t, o->sample.pose)) {
+        if (e->accepted) ++report_.updates;
+        if (e->global && e->accepted) {
+          if (traj_.empty()) {
+            // The first fix places the path travelled while searching.
+            for (const auto& p : estimator_.fixed_path())
+              if (p.t < t) traj_.push_back(p);
+          } else {
+            ++report_.relocalizations;
+          }
+        }
+        estimates_.push_back(std::move(*e));
+      }
+      if (estimator_.localized() && (traj_.empty() || t > traj_.end_time())) traj_.push_back({t, estimator_.pose()});
+    }
+  }
+  report_.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace relock::tracking

@@ -1,0 +1,47 @@
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "relock/core/tag.h"
+#include "relock/rfid/segment_pose_estimator.h"
+#include "relock/tracking/tracker.h"
+
+namespace relock::tracking {
+
+/// The options of RFID-only tracking: [segment], [window], [global_start].
+struct RfidTrackingOptions {
+  rfid::SegmentOptions segment;
+  rfid::WindowOptions window;
+  rfid::GlobalStartOptions global;
+};
+
+/// RFID-only tracking: the chain of segment pose estimates
+/// (rfid::SegmentPoseEstimator), the odometry in between. Before the first
+/// global fix there is no pose; once it comes, the path since the search
+/// began is placed by it, so that the trajectory starts at the recording's
+/// start. Every segment estimate, accepted or not, is kept with its
+/// covariance: the fused filter takes the accepted ones as pose measurements.
+class RfidTracker : public Tracker {
+ public:
+  /// `mounts` may be empty when the recording carries them.
+  RfidTracker(const core::TagMap& tags, core::AntennaMounts mounts, const RfidTrackingOptions& options,
+              std::optional<core::Pose2D> start);
+  std::string name() const override { return "rfid"; }
+  void process(const io::RawlogEvent& event) override;
+  const core::Trajectory& trajectory() const override { return traj_; }
+  const TrackerReport& report() const override { return report_; }
+
+  const std::vector<rfid::SegmentEstimate>& estimates() const { return estimates_; }
+  const rfid::EstimatorCounts& counts() const { return estimator_.counts(); }
+
+ private:
+  rfid::SegmentPoseEstimator estimator_;
+  core::Trajectory traj_;
+  TrackerReport report_;
+  std::vector<rfid::SegmentEstimate> estimates_;
+  double last_odo_t_ = -1e300;
+};
+
+}  // namespace relock::tracking

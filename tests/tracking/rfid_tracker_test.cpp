@@ -1,0 +1,203 @@
+// RFID-only tracking on simulated runs with known truth: from a known and
+// an unknown start, and through each fault the tracker must survive.
+#include "relock/tracking/rfid_tracker.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "relock/eval/trajectory_metrics.h"
+#include "relock/io/antennas_ini.h"
+#include "relock/io/rawlog_reader.h"
+#include "relock/io/tags_csv.h"
+#include "relock/io/tum.h"
+#include "relock/sim/simulator.h"
+#include "test_util.h"
+
+namespace relock::tracking {
+namespace {
+
+struct Recording {
+  std::vector<io::RawlogEvent> events;
+  core::Trajectory truth;
+  core::TagMap tags;
+  core::AntennaMounts mounts;
+};
+
+Recording load(const std::string& base) {
+  Recording r;
+  io::RawlogReader reader(base + ".rawlog");
+  io::RawlogEvent e;
+  while (reader.next(e)) r.events.push_back(e);
+  r.truth = io::read_tum(base + ".gt.tum");
+  r.tags = io::read_tags_csv(base + ".tags.csv");
+  r.mounts = io::read_antennas_ini(base + ".antennas.ini");
+  return r;
+}
+
+const Recording& bundled(const std::string& name) {
+  static std::map<std::string, Recording> cache;
+  auto it = cache.find(name);
+  if (it == cache.end()) it = cache.emplace(name, load(std::string(RELOCK_SOURCE_DIR) + "/rawlogs/" + name)).first;
+  return it->second;
+}
+
+std::unique_ptr<RfidTracker> track(const Recording& r, bool known_start, const core::TagMap* tags = nullptr,
+                                   const RfidTrackingOptions& o = {}) {
+  std::optional<core::Pose2D> start;
+  if (known_start) start = r.truth.poses().front().pose;
+  auto t = std::make_unique<RfidTracker>(tags ? *tags : r.tags, r.mounts, o, start);
+  for (const auto& e : r.events) t->process(e);
+  return t;
+}
+
+// Mean position error over the estimate's poses in [t0, t1].
+double mean_error(const core::Trajectory& est, const core::Trajectory& truth, double t0, double t1) {
+  double sum = 0;
+  std::size_t n = 0;
+  for (const auto& p : est.poses()) {
+    if (p.t < t0 || p.t > t1) continue;
+    const auto q = truth.interpolate(p.t);
+    if (!q) continue;
+    sum += std::hypot(p.pose.x - q->x, p.pose.y - q->y);
+    ++n;
+  }
+  return n ? sum / n : INFINITY;
+}
+
+std::size_t rejected(const RfidTracker& t, const std::string& reason) {
+  const auto it = t.counts().rejected.find(reason);
+  return it == t.counts().rejected.end() ? 0 : it->second;
+}
+
+TEST(RfidTracker, NoiselessRunIsTrackedWithinMillimetresFromAnUnknownStart) {
+  sim::Scenario s = sim::Scenario::load(std::string(RELOCK_SOURCE_DIR) + "/config/lab_o.ini",
+                                        {"rfid.sigma_phase=0", "rfid.rho=0", "rfid.shadowing_db=0", "odometry.sigma_left=0",
+                                         "odometry.sigma_right=0", "lidar.enabled=false", "path.length=4"});
+  const auto out = sim::simulate(s, test::temp_dir("rfid_noiseless"));
+  const Recording r = load(out.rawlog.substr(0, out.rawlog.size() - 7));
+  const auto t = track(r, false);
+  ASSERT_EQ(t->counts().global_fixes, 1u);
+  const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
+  ASSERT_TRUE(e);
+  // Exact phase, exact odometry: only the reader's 2 pi / 4096 quantization is left.
+  EXPECT_LT(e->ate_max, 0.005);
+  EXPECT_LT(e->yaw_rmse_deg, 0.3);
+  EXPECT_DOUBLE_EQ(e->coverage, 1.0);
+}
+
+// lab_o: sigma_phase 0.1 rad, rho 0.3 with two reflecting walls, odometry
+// 2 mm per wheel per cm (its dead reckoning ends ~0.3 m off). Measured over
+// 10 seeds (docs/BENCHMARKS.md): 3.3 cm mean after 1 m, at most 4.8 cm.
+TEST(RfidTracker, LabOIsTrackedFromAnUnknownStart) {
+  const Recording& r = bundled("lab_o");
+  const auto t = track(r, false);
+  EXPECT_EQ(t->counts().global_fixes, 1u);
+  EXPECT_GT(t->counts().last_margin, RfidTrackingOptions{}.global.min_margin);
+  const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
+  ASSERT_TRUE(e && e->ate_mean_after_1m);
+  EXPECT_LT(*e->ate_mean_after_1m, 0.06);
+  EXPECT_LT(e->yaw_rmse_deg, 4.0);
+  EXPECT_DOUBLE_EQ(e->coverage, 1.0);  // the path before the fix is placed by it
+}
+
+// lab_desks: 42 reference tags along the corridor; slips of 30 % over 10 cm
+// that turn the dead reckoning by ~5 degrees each.
+TEST(RfidTracker, LabDesksBeatsOdometryTenfold) {
+  const Recording& r = bundled("lab_desks");
+  const auto t = track(r, true);
+  const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
+  ASSERT_TRUE(e && e->ate_mean_after_1m);
+  EXPECT_LT(*e->ate_mean_after_1m, 0.03);
+  EXPECT_GT(t->counts().accepted, 80u);
+  EXPECT_EQ(t->counts().reads_target, 38895u);  // the targets' reads are not the tracker's
+  for (const auto& est : t->estimates()) {
+    if (est.accepted) EXPECT_LT(std::sqrt(est.covariance(0, 0) + est.covariance(1, 1)), 0.1);
+  }
+}
+
+TEST(RfidTracker, RfidSilentFor30sTheTrackGoesOnByOdometryAndRelocks) {
+  const Recording& clean = bundled("lab_desks");
+  Recording r = clean;
+  const double t0 = r.truth.start_time() + 40, t1 = t0 + 30;
+  r.events.erase(std::remove_if(r.events.begin(), r.events.end(),
+                                [&](const io::RawlogEvent& e) {
+                                  return std::holds_alternative<io::RfidEvent>(e) && io::event_time(e) > t0 &&
+                                         io::event_time(e) < t1;
+                                }),
+                 r.events.end());
+  const auto t = track(r, true);
+  EXPECT_GT(rejected(*t, "too few reference reads in the segment"), 5u);
+  const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
+  ASSERT_TRUE(e);
+  EXPECT_DOUBLE_EQ(e->coverage, 1.0);
+  // The covariance grew through the silence.
+  double std_in_gap = 0;
+  for (const auto& est : t->estimates())
+    if (est.t > t1 - 1 && est.t < t1) std_in_gap = std::sqrt(est.covariance(0, 0));
+  EXPECT_GT(std_in_gap, 0.03);
+  EXPECT_LT(mean_error(t->trajectory(), r.truth, t1 + 10, t1 + 30), 0.04);
+}
+
+TEST(RfidTracker, OneAntennaStillTracksWithKnownStart) {
+  Recording r = bundled("lab_desks");
+  r.mounts.resize(1);
+  const auto t = track(r, true);
+  EXPECT_GT(t->counts().reads_unplaced, 0u);  // port 2's reads have no mount now
+  const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
+  ASSERT_TRUE(e && e->ate_mean_after_1m);
+  EXPECT_LT(*e->ate_mean_after_1m, 0.05);
+}
+
+TEST(RfidTracker, AReferenceTagSurveyedOneMetreOffIsLeftOut) {
+  const Recording& r = bundled("lab_desks");
+  core::TagMap moved;
+  int k = 0;
+  for (auto tag : r.tags.tags()) {
+    if (tag.role == core::TagRole::kReference && ++k == 10) *tag.x += 1.0;
+    moved.add(tag);
+  }
+  const auto t = track(r, true, &moved);
+  EXPECT_GT(t->counts().tags_left_out, 0u);
+  const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
+  ASSERT_TRUE(e && e->ate_mean_after_1m);
+  EXPECT_LT(*e->ate_mean_after_1m, 0.04);
+}
+
+TEST(RfidTracker, ReadsOfUnknownEpcsAreCountedAndChangeNothing) {
+  const Recording& clean = bundled("lab_desks");
+  Recording r = clean;
+  std::size_t injected = 0;
+  for (auto& e : r.events)
+    if (auto* rf = std::get_if<io::RfidEvent>(&e); rf && !rf->reads.empty()) {
+      core::RfidRead stray = rf->reads.front();
+      stray.epc = "DEADBEEF0000000000000000";
+      rf->reads.push_back(stray);
+      ++injected;
+    }
+  const auto a = track(clean, true), b = track(r, true);
+  EXPECT_EQ(b->counts().reads_unknown_epc, injected);
+  ASSERT_EQ(a->trajectory().size(), b->trajectory().size());
+  EXPECT_DOUBLE_EQ(a->trajectory().poses().back().pose.x, b->trajectory().poses().back().pose.x);
+}
+
+TEST(RfidTracker, GarbagePhaseMakesSegmentsRejectedNotFollowed) {
+  Recording r = bundled("lab_desks");
+  const double t0 = r.truth.start_time() + 50, t1 = t0 + 6;
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> phase(0, 2 * M_PI);
+  for (auto& e : r.events)
+    if (auto* rf = std::get_if<io::RfidEvent>(&e))
+      for (auto& read : rf->reads)
+        if (read.t > t0 && read.t < t1) read.phase = phase(rng);
+  const auto t = track(r, true);
+  std::size_t bad = 0;
+  for (const auto& est : t->estimates())
+    if (est.t > t0 && est.t < t1 + 1.5 && !est.accepted) ++bad;
+  EXPECT_GE(bad, 3u);
+  EXPECT_LT(mean_error(t->trajectory(), r.truth, t0, t1 + 20), 0.05);
+}
+
+}  // namespace
+}  // namespace relock::tracking

@@ -31,6 +31,7 @@ find_package(mrpt-slam REQUIRED)
 find_package(mrpt-config REQUIRED)
 find_package(mrpt-io REQUIRED)
 find_package(NLopt REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
 add_subdirectory(lib)

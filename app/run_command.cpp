@@ -10,7 +10,8 @@ namespace relock::app {
 
 int run_command(const Args& args) {
   TCLAP::CmdLine cmd(
-      "Runs the trackers side by side over a recording (odometry-only and lidar-only in this version), "
+      "Runs the trackers side by side over a recording (odometry-only, lidar-only and RFID-only; "
+      "[trackers] enabled), "
       "localizes the tags from each trajectory, scores everything against the ground truth when there is one, "
       "and writes summary.json, metrics.csv, trajectories/*.tum, tags_<tracker>.csv, images/, config.ini and "
       "report.md into --out (docs/FORMATS.md).",

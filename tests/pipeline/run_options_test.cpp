@@ -46,6 +46,19 @@ TEST(RunOptions, SaveThenLoadGivesTheSameOptions) {
   EXPECT_EQ(b.tags.method, a.tags.method);
 }
 
+TEST(RunOptions, RfidSectionsSaveAndLoadSymmetrically) {
+  RunOptions a = RunOptions::load(demo(), {"segment.length_m=0.2", "window.refit=rigid", "global_start.grid_m=0.5",
+                                           "segment.odometry_std_yaw_deg=3"});
+  const std::string saved = test::temp_dir("run_options_rfid") + "/config.ini";
+  a.save(saved);
+  const RunOptions b = RunOptions::load(saved);
+  EXPECT_DOUBLE_EQ(b.rfid.segment.length_m, 0.2);
+  EXPECT_EQ(b.rfid.window.refit, "rigid");
+  EXPECT_DOUBLE_EQ(b.rfid.global.grid_m, 0.5);
+  EXPECT_NEAR(b.rfid.segment.odometry_std_yaw, 3 * M_PI / 180, 1e-12);
+  EXPECT_DOUBLE_EQ(b.rfid.segment.fit.read_correlation_m, a.rfid.segment.fit.read_correlation_m);
+}
+
 std::string error_of(const std::string& path, const std::vector<std::string>& sets = {}) {
   try {
     RunOptions::load(path, sets);
@@ -78,6 +91,11 @@ TEST(RunOptions, BadInputNamesTheKey) {
   EXPECT_NE(error_of(cfg("i.ini", ""), {"filterparticles=3"}).find("expected Section.key=value"), std::string::npos);
   EXPECT_NE(error_of(cfg("j.ini", ""), {"filter.particle=3"}).find("unknown key 'particle'"), std::string::npos);
   EXPECT_NE(error_of(d + "/none.ini").find("none.ini: no such file"), std::string::npos);
+  EXPECT_NE(error_of(cfg("k.ini", "[segment]\nlength_m = 0\n")).find("[segment] length_m must be > 0"), std::string::npos);
+  EXPECT_NE(error_of(cfg("l.ini", "[window]\nrefit = maybe\n")).find("[window] refit: 'maybe'"), std::string::npos);
+  EXPECT_NE(error_of(cfg("m.ini", "[global_start]\np_detect = 2\n")).find("[global_start] need 0 < p_false"),
+            std::string::npos);
+  EXPECT_NE(error_of(cfg("n.ini", "[segment]\nlength = 1\n")).find("[segment] unknown key 'length'"), std::string::npos);
 }
 
 TEST(RunOptions, InitialPoseParses) {

@@ -5,9 +5,9 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "relock/core/error.h"
@@ -24,106 +24,301 @@
 #include "relock/rfid/tag_localization.h"
 #include "relock/tracking/odometry_tracker.h"
 #include "relock/tracking/particle_filter_tracker.h"
+#include "relock/tracking/rfid_tracker.h"
 
 namespace relock::pipeline {
 namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
 
 namespace {
+
+const char* const kTrackerOrder[] = {"odometry", "lidar", "rfid", "fused"};
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// A number, or null when it could not be computed: never a made-up value.
+Json number(std::optional<double> v) { return v && std::isfinite(*v) ? Json(*v) : Json(nullptr); }
 
 bool enabled(const RunOptions& o, const std::string& t) {
   return std::find(o.trackers.enabled.begin(), o.trackers.enabled.end(), t) != o.trackers.enabled.end();
 }
 
-// A minimal JSON writer: numbers, null, nested objects, in insertion order.
-class Json {
- public:
-  Json& num(const std::string& k, std::optional<double> v) {
-    std::ostringstream os;
-    if (v && std::isfinite(*v)) os << std::setprecision(10) << *v; else os << "null";
-    return raw(k, os.str());
-  }
-  Json& str(const std::string& k, const std::string& v) { return raw(k, "\"" + v + "\""); }
-  Json& obj(const std::string& k, const Json& v) { return raw(k, v.text()); }
-  Json& null(const std::string& k) { return raw(k, "null"); }
-  std::string text(int indent = 0) const {
-    if (items_.empty()) return "{}";
-    std::string pad(indent + 2, ' '), out = "{\n";
-    for (std::size_t i = 0; i < items_.size(); ++i)
-      out += pad + "\"" + items_[i].first + "\": " + items_[i].second + (i + 1 < items_.size() ? ",\n" : "\n");
-    return out + std::string(indent, ' ') + "}";
-  }
-
- private:
-  Json& raw(const std::string& k, const std::string& v) {
-    items_.emplace_back(k, v);
-    return *this;
-  }
-  std::vector<std::pair<std::string, std::string>> items_;
+// What the run reads besides the recording.
+struct Inputs {
+  std::optional<core::Trajectory> truth;
+  std::shared_ptr<mrpt::maps::COccupancyGridMap2D> grid;
+  std::optional<core::TagMap> tags;
+  core::AntennaMounts mounts;  // from [input] antennas; else the recording's
+  std::optional<core::Pose2D> start;  // the configured initial pose; nullopt: global
 };
+
+Inputs read_inputs(const RunOptions& o, const std::function<void(const std::string&)>& warn) {
+  Inputs in;
+  // Ground truth: as configured, else beside the rawlog.
+  std::string gt = o.input.ground_truth;
+  if (gt.empty() && fs::exists(io::ground_truth_path_for(o.input.rawlog))) gt = io::ground_truth_path_for(o.input.rawlog);
+  if (!gt.empty()) in.truth = io::read_tum(gt);
+  if (!o.input.map.empty()) {
+    auto loaded = io::load_occupancy_grid(o.input.map, io::ImageMapOptions{});
+    for (const auto& w : loaded.warnings) warn(w);
+    in.grid = loaded.grid;
+  }
+  if (!o.input.tags.empty()) in.tags = io::read_tags_csv(o.input.tags);
+  if (!o.input.antennas.empty()) in.mounts = io::read_antennas_ini(o.input.antennas);
+  core::Pose2D p;
+  if (o.input.parse_initial_pose(p)) in.start = p;
+  return in;
+}
+
+struct Trackers {
+  std::vector<std::unique_ptr<tracking::Tracker>> all;
+  const tracking::RfidTracker* rfid = nullptr;
+  const tracking::Tracker* find(const std::string& name) const {
+    for (const auto& t : all)
+      if (t->name() == name) return t.get();
+    return nullptr;
+  }
+};
+
+Trackers make_trackers(const RunOptions& o, const Inputs& in, const std::function<void(const std::string&)>& warn) {
+  Trackers tr;
+  if (enabled(o, "odometry")) {
+    // Dead reckoning is a baseline: from the true start when there is one.
+    core::Pose2D start = in.truth ? in.truth->poses().front().pose : in.start.value_or(core::Pose2D{});
+    if (!in.truth && !in.start) warn("odometry: no ground truth and a global start: dead reckoning from (0, 0, 0)");
+    tr.all.push_back(std::make_unique<tracking::OdometryTracker>(start));
+  }
+  if (enabled(o, "lidar")) {
+    if (!in.grid) throw Error("[input] map is required by the lidar tracker");
+    if (in.start && in.grid->getPos(in.start->x, in.start->y) < 0.5f)
+      warn("lidar: the initial pose lies in an occupied or unknown cell of the map");
+    tr.all.push_back(std::make_unique<tracking::ParticleFilterTracker>("lidar", in.grid, o.filter, in.start));
+  }
+  if (enabled(o, "rfid")) {
+    if (!in.tags) throw Error("[input] tags is required by the rfid tracker (its reference tags)");
+    if (in.tags->count(core::TagRole::kReference) == 0)
+      throw Error(o.input.tags + ": no reference tag: the rfid tracker needs tags of known position");
+    auto rfid = std::make_unique<tracking::RfidTracker>(*in.tags, in.mounts, o.rfid, in.start);
+    tr.rfid = rfid.get();
+    tr.all.push_back(std::move(rfid));
+  }
+  if (enabled(o, "fused")) warn("fused tracker: not available in this version; its figures are null");
+  return tr;
+}
+
+// The one pass over the recording.
+struct Recording {
+  std::vector<core::RfidRead> reads;
+  core::AntennaMounts mounts;
+  std::size_t scans = 0;
+  double first_t = NAN, last_t = NAN;
+  double seconds = 0.0;
+};
+
+Recording track(const RunOptions& o, Trackers& trackers, const RunCallbacks& cb,
+                const std::function<void(const std::string&)>& warn) {
+  const auto t0 = Clock::now();
+  Recording rec;
+  io::RawlogReader reader(o.input.rawlog);
+  const double size = static_cast<double>(fs::file_size(o.input.rawlog));
+  io::RawlogEvent ev;
+  std::size_t n = 0;
+  while (reader.next(ev)) {
+    const double t = io::event_time(ev);
+    if (std::isnan(rec.first_t)) rec.first_t = t;
+    rec.last_t = t;
+    if (std::holds_alternative<io::ScanEvent>(ev)) ++rec.scans;
+    if (const auto* r = std::get_if<io::RfidEvent>(&ev)) {
+      rec.reads.insert(rec.reads.end(), r->reads.begin(), r->reads.end());
+      if (rec.mounts.empty()) rec.mounts = r->antennas;
+    }
+    for (auto& tr : trackers.all) tr->process(ev);
+    // The reader's position in the file is not exposed; ~60 bytes per event is typical.
+    if (cb.progress && ++n % 200 == 0) cb.progress(std::min(1.0, static_cast<double>(n) / (size / 60.0 + 1)));
+  }
+  if (cb.progress) cb.progress(1.0);
+  if (reader.stats().time_regressions)
+    warn(std::to_string(reader.stats().time_regressions) + " events older than the previous one of their sensor");
+  rec.seconds = seconds_since(t0);
+  return rec;
+}
+
+// The RFID tracker's own figures: its segment estimates and what it refused.
+Json rfid_segments_json(const tracking::RfidTracker& rfid) {
+  const auto& c = rfid.counts();
+  Json rejected = Json::object();
+  for (const auto& [why, count] : c.rejected) rejected[why] = count;
+  std::size_t n_rejected = 0;
+  for (const auto& [why, count] : c.rejected) n_rejected += count;
+  Json j;
+  j["accepted"] = c.accepted;
+  j["rejected"] = n_rejected;
+  j["rejected_by_reason"] = rejected;
+  j["global_attempts"] = c.global_attempts;
+  j["global_fixes"] = c.global_fixes;
+  j["lost"] = c.lost;
+  j["last_global_margin"] = number(c.global_attempts ? std::optional<double>(c.last_margin) : std::nullopt);
+  j["tags_left_out"] = c.tags_left_out;
+  j["reads_unknown_epc"] = c.reads_unknown_epc;
+  j["reads_target"] = c.reads_target;
+  j["reads_unplaced"] = c.reads_unplaced;
+  return j;
+}
+
+// Trajectories written, errors against the truth: summary "trackers" and metrics.csv.
+struct Scores {
+  Json trackers = Json::object();
+  std::string metrics_csv;
+};
+
+Scores score_trackers(const Trackers& trackers, const Inputs& in, const fs::path& dir,
+                      const std::function<void(const std::string&)>& warn) {
+  Scores s;
+  std::ostringstream metrics;
+  metrics << "tracker,ate_rmse_m,ate_mean_m,ate_median_m,ate_p95_m,ate_max_m,final_error_m,yaw_rmse_deg,coverage\n";
+  for (const char* name : kTrackerOrder) {
+    const tracking::Tracker* tr = trackers.find(name);
+    if (!tr || tr->trajectory().empty()) {
+      if (tr) warn(std::string(name) + " tracker produced no pose");
+      s.trackers[name] = nullptr;
+      continue;
+    }
+    for (const auto& [w, count] : tr->report().warnings) warn(std::string(name) + ": " + w + " (" + std::to_string(count) + ")");
+    io::write_tum((dir / "trajectories" / (std::string(name) + ".tum")).string(), tr->trajectory());
+    std::optional<eval::TrajectoryErrors> e;
+    if (in.truth) e = eval::trajectory_errors(tr->trajectory(), *in.truth);
+    Json j;
+    for (const char* k : {"ate_rmse_m", "ate_mean_m", "ate_p95_m", "ate_mean_after_1m_m", "final_error_m", "yaw_rmse_deg", "coverage"})
+      j[k] = nullptr;
+    if (e) {
+      j["ate_rmse_m"] = e->ate_rmse;
+      j["ate_mean_m"] = e->ate_mean;
+      j["ate_p95_m"] = e->ate_p95;
+      j["ate_mean_after_1m_m"] = number(e->ate_mean_after_1m);
+      j["final_error_m"] = e->final_error;
+      j["yaw_rmse_deg"] = e->yaw_rmse_deg;
+      j["coverage"] = e->coverage;
+      metrics << name << std::fixed << std::setprecision(4) << ',' << e->ate_rmse << ',' << e->ate_mean << ','
+              << e->ate_median << ',' << e->ate_p95 << ',' << e->ate_max << ',' << e->final_error << ','
+              << e->yaw_rmse_deg << ',' << e->coverage << '\n';
+    } else {
+      metrics << name << ",,,,,,,,\n";
+    }
+    j["relocalizations"] = tr->report().relocalizations;
+    j["seconds"] = tr->report().seconds;
+    if (trackers.rfid == tr) j["segments"] = rfid_segments_json(*trackers.rfid);
+    s.trackers[name] = j;
+  }
+  if (in.truth) io::write_tum((dir / "trajectories" / "ground_truth.tum").string(), *in.truth);
+  s.metrics_csv = metrics.str();
+  return s;
+}
+
+// Tags localized from each trajectory: tags_<tracker>.csv and the summary's "tags".
+Json localize_tags(const RunOptions& o, const Trackers& trackers, const Inputs& in, const Recording& rec,
+                   const core::AntennaMounts& mounts, const fs::path& dir, double& per_tag_ms,
+                   const std::function<void(const std::string&)>& warn) {
+  Json tags_json = Json::object();
+  if (rec.reads.empty() || !in.tags) return tags_json;
+  if (mounts.empty()) {
+    warn("no antenna mounts (rawlog or [input] antennas): tags not localized");
+    return tags_json;
+  }
+  rfid::TagLocalizationOptions to;
+  to.method = rfid::parse_tag_method(o.tags.method);
+  for (const auto& tr : trackers.all) {
+    if (tr->trajectory().size() < 2) continue;
+    const auto results = rfid::locate_tags(rec.reads, tr->trajectory(), mounts, *in.tags, to);
+    // The summary's errors are those of the table, so the two always agree.
+    const auto rows = rfid::result_rows(results);
+    io::write_tag_results((dir / ("tags_" + tr->name() + ".csv")).string(), rows);
+    std::vector<double> err;
+    std::size_t targets = 0, located = 0;
+    double secs = 0;
+    for (const auto& r : results) secs += r.seconds;
+    for (const auto& row : rows) {
+      if (row.role != "target") continue;
+      ++targets;
+      if (row.status != "located") continue;
+      ++located;
+      if (row.error) err.push_back(*row.error);
+    }
+    if (!results.empty()) per_tag_ms = 1e3 * secs / results.size();
+    double mean = 0;
+    for (double v : err) mean += v;
+    const bool any = !err.empty();
+    Json j;
+    j["method"] = o.tags.method;
+    j["n_targets"] = targets;
+    j["n_located"] = located;
+    j["mean_error_m"] = number(any ? std::optional<double>(mean / err.size()) : std::nullopt);
+    j["median_error_m"] = number(any ? std::optional<double>(eval::percentile(err, 0.5)) : std::nullopt);
+    j["p95_error_m"] = number(any ? std::optional<double>(eval::percentile(err, 0.95)) : std::nullopt);
+    j["corrected"] = nullptr;
+    tags_json[tr->name()] = j;
+  }
+  return tags_json;
+}
+
+report::Color tracker_color(const std::string& name) {
+  if (name == "odometry") return {120, 120, 120};
+  if (name == "lidar") return {20, 90, 220};
+  if (name == "rfid") return {230, 120, 0};
+  return {150, 30, 170};  // fused
+}
+
+void draw_map(const Trackers& trackers, const Inputs& in, const fs::path& dir) {
+  if (!in.grid) return;
+  report::MapCanvas canvas(*in.grid);
+  canvas.title("relock run: trajectories");
+  std::vector<std::pair<std::string, report::Color>> legend;
+  if (in.truth) {
+    canvas.path(*in.truth, {0, 0, 0}, 3);
+    legend.push_back({"ground truth", {0, 0, 0}});
+  }
+  for (const char* name : kTrackerOrder) {
+    const tracking::Tracker* tr = trackers.find(name);
+    if (!tr) continue;
+    if (tr->trajectory().size() > 1) canvas.path(tr->trajectory(), tracker_color(name), 2);
+    legend.push_back({name, tracker_color(name)});
+  }
+  if (in.tags) {
+    const report::Color ref{200, 30, 30}, target{30, 150, 60};
+    for (const auto& t : in.tags->tags())
+      if (t.has_xy()) canvas.marker(*t.x, *t.y, t.role == core::TagRole::kReference ? ref : target, t.role == core::TagRole::kReference);
+    legend.push_back({"reference tag", ref});
+    legend.push_back({"target tag (true position)", target});
+  }
+  canvas.legend(legend);
+  canvas.save_png((dir / "images" / "map_trajectories.png").string());
+}
+
+// The median time of one segment fit (global starts apart), ms.
+std::optional<double> per_segment_fit_ms(const Trackers& trackers) {
+  if (!trackers.rfid) return std::nullopt;
+  std::vector<double> ms;
+  for (const auto& e : trackers.rfid->estimates())
+    if (!e.global) ms.push_back(1e3 * e.seconds);
+  if (ms.empty()) return std::nullopt;
+  return eval::percentile(ms, 0.5);
+}
 
 }  // namespace
 
 void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb) {
-  const auto t_start = std::chrono::steady_clock::now();
+  const auto t_start = Clock::now();
   const auto warn = [&](const std::string& w) {
     if (cb.warning) cb.warning(w);
   };
-  // Ground truth: as configured, else beside the rawlog.
-  std::string gt_path = o.input.ground_truth;
-  if (gt_path.empty() && fs::exists(io::ground_truth_path_for(o.input.rawlog))) gt_path = io::ground_truth_path_for(o.input.rawlog);
-  std::optional<core::Trajectory> truth;
-  if (!gt_path.empty()) truth = io::read_tum(gt_path);
-
-  core::Pose2D configured;
-  const bool known_start = o.input.parse_initial_pose(configured);
-  std::vector<std::unique_ptr<tracking::Tracker>> trackers;
-  if (enabled(o, "odometry")) {
-    core::Pose2D start = truth ? truth->poses().front().pose : configured;
-    if (!truth && !known_start) warn("odometry: no ground truth and a global start: dead reckoning from (0, 0, 0)");
-    if (!truth && !known_start) start = {};
-    trackers.push_back(std::make_unique<tracking::OdometryTracker>(start));
+  const Inputs in = read_inputs(o, warn);
+  Trackers trackers = make_trackers(o, in, warn);
+  const Recording rec = track(o, trackers, cb, warn);
+  const core::AntennaMounts& mounts = in.mounts.empty() ? rec.mounts : in.mounts;
+  if (trackers.rfid) {
+    const auto& c = trackers.rfid->counts();
+    if (c.reads_unknown_epc) warn("rfid: " + std::to_string(c.reads_unknown_epc) + " reads of EPCs in no tag list (ignored)");
   }
-  std::shared_ptr<mrpt::maps::COccupancyGridMap2D> grid;
-  if (!o.input.map.empty()) {
-    io::ImageMapOptions im;
-    auto loaded = io::load_occupancy_grid(o.input.map, im);
-    for (const auto& w : loaded.warnings) warn(w);
-    grid = loaded.grid;
-  }
-  if (enabled(o, "lidar")) {
-    if (!grid) throw Error("[input] map is required by the lidar tracker");
-    std::optional<core::Pose2D> start;
-    if (known_start) start = configured;
-    if (start && grid->getPos(start->x, start->y) < 0.5f)
-      warn("lidar: the initial pose lies in an occupied or unknown cell of the map");
-    trackers.push_back(std::make_unique<tracking::ParticleFilterTracker>("lidar", grid, o.filter, start));
-  }
-  for (const char* later : {"rfid", "fused"})
-    if (enabled(o, later)) warn(std::string(later) + " tracker: not available in this version; its figures are null");
-
-  // One pass over the recording.
-  io::RawlogReader reader(o.input.rawlog);
-  const auto size = fs::file_size(o.input.rawlog);
-  io::RawlogEvent ev;
-  std::vector<core::RfidRead> reads;
-  core::AntennaMounts mounts;
-  std::size_t scans = 0, n = 0;
-  double first_t = NAN, last_t = NAN;
-  while (reader.next(ev)) {
-    const double t = io::event_time(ev);
-    if (std::isnan(first_t)) first_t = t;
-    last_t = t;
-    if (std::holds_alternative<io::ScanEvent>(ev)) ++scans;
-    if (const auto* r = std::get_if<io::RfidEvent>(&ev)) {
-      reads.insert(reads.end(), r->reads.begin(), r->reads.end());
-      if (mounts.empty()) mounts = r->antennas;
-    }
-    for (auto& tr : trackers) tr->process(ev);
-    if (cb.progress && ++n % 200 == 0) cb.progress(std::min(1.0, static_cast<double>(n) / (size / 60.0 + 1)));
-  }
-  if (cb.progress) cb.progress(1.0);
-  if (!o.input.antennas.empty()) mounts = io::read_antennas_ini(o.input.antennas);
-  if (reader.stats().time_regressions) warn(std::to_string(reader.stats().time_regressions) + " events older than the previous one of their sensor");
 
   // Write into a fresh folder beside the target, then move it into place.
   const fs::path final_dir(out_dir), tmp = final_dir.string() + ".tmp";
@@ -131,117 +326,39 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   fs::create_directories(tmp / "trajectories");
   fs::create_directories(tmp / "images");
 
-  Json trackers_json;
-  std::ostringstream metrics;
-  metrics << "tracker,ate_rmse_m,ate_mean_m,ate_median_m,ate_p95_m,ate_max_m,final_error_m,yaw_rmse_deg,coverage\n";
-  double per_scan_ms = NAN;
-  for (const char* name : {"odometry", "lidar", "rfid", "fused"}) {
-    const tracking::Tracker* tr = nullptr;
-    for (const auto& t : trackers)
-      if (t->name() == name) tr = t.get();
-    if (!tr || tr->trajectory().empty()) {
-      if (tr) warn(std::string(name) + " tracker produced no pose");
-      trackers_json.null(name);
-      continue;
-    }
-    for (const auto& [w, count] : tr->report().warnings) warn(std::string(name) + ": " + w + " (" + std::to_string(count) + ")");
-    io::write_tum((tmp / "trajectories" / (std::string(name) + ".tum")).string(), tr->trajectory());
-    if (std::string(name) == "lidar" && scans) per_scan_ms = 1e3 * tr->report().seconds / scans;
-    const auto e = truth ? eval::trajectory_errors(tr->trajectory(), *truth) : std::nullopt;
-    Json j;
-    if (e) {
-      j.num("ate_rmse_m", e->ate_rmse).num("ate_mean_m", e->ate_mean).num("ate_p95_m", e->ate_p95);
-      j.num("ate_mean_after_1m_m", e->ate_mean_after_1m).num("final_error_m", e->final_error);
-      j.num("yaw_rmse_deg", e->yaw_rmse_deg).num("coverage", e->coverage);
-      metrics << name << std::fixed << std::setprecision(4) << ',' << e->ate_rmse << ',' << e->ate_mean << ','
-              << e->ate_median << ',' << e->ate_p95 << ',' << e->ate_max << ',' << e->final_error << ','
-              << e->yaw_rmse_deg << ',' << e->coverage << '\n';
-    } else {
-      for (const char* k : {"ate_rmse_m", "ate_mean_m", "ate_p95_m", "ate_mean_after_1m_m", "final_error_m", "yaw_rmse_deg", "coverage"})
-        j.null(k);
-      metrics << name << ",,,,,,,,\n";
-    }
-    j.num("relocalizations", static_cast<double>(tr->report().relocalizations));
-    trackers_json.obj(name, j);
-  }
-  if (truth) io::write_tum((tmp / "trajectories" / "ground_truth.tum").string(), *truth);
-
-  // Tags from each trajectory.
-  Json tags_json;
+  const Scores scores = score_trackers(trackers, in, tmp, warn);
+  const auto t_tags = Clock::now();
   double per_tag_ms = NAN;
-  if (!reads.empty() && !o.input.tags.empty()) {
-    const core::TagMap tags = io::read_tags_csv(o.input.tags);
-    if (mounts.empty()) warn("no antenna mounts (rawlog or [input] antennas): tags not localized");
-    rfid::TagLocalizationOptions to;
-    to.method = rfid::parse_tag_method(o.tags.method);
-    for (const auto& tr : trackers) {
-      if (mounts.empty() || tr->trajectory().size() < 2) break;
-      const auto results = rfid::locate_tags(reads, tr->trajectory(), mounts, tags, to);
-      // The summary's errors are those of the table, so the two always agree.
-      const auto rows = rfid::result_rows(results);
-      io::write_tag_results((tmp / ("tags_" + tr->name() + ".csv")).string(), rows);
-      std::vector<double> err;
-      std::size_t targets = 0, located = 0;
-      double secs = 0;
-      for (const auto& r : results) secs += r.seconds;
-      for (const auto& row : rows) {
-        if (row.role != "target") continue;
-        ++targets;
-        if (row.status != "located") continue;
-        ++located;
-        if (row.error) err.push_back(*row.error);
-      }
-      if (!results.empty()) per_tag_ms = 1e3 * secs / results.size();
-      Json j;
-      j.str("method", o.tags.method).num("n_targets", static_cast<double>(targets)).num("n_located", static_cast<double>(located));
-      double mean = 0;
-      for (double v : err) mean += v;
-      j.num("mean_error_m", err.empty() ? std::optional<double>() : mean / err.size());
-      j.num("median_error_m", err.empty() ? std::optional<double>() : eval::percentile(err, 0.5));
-      j.num("p95_error_m", err.empty() ? std::optional<double>() : eval::percentile(err, 0.95));
-      j.null("corrected");
-      tags_json.obj(tr->name(), j);
-    }
-  }
+  const Json tags = localize_tags(o, trackers, in, rec, mounts, tmp, per_tag_ms, warn);
+  const double tags_s = seconds_since(t_tags);
+  const auto t_report = Clock::now();
+  draw_map(trackers, in, tmp);
+  const double report_s = seconds_since(t_report);
 
-  if (grid) {
-    report::MapCanvas canvas(*grid);
-    canvas.title("relock run: trajectories");
-    std::vector<std::pair<std::string, report::Color>> legend;
-    const report::Color colors[] = {{120, 120, 120}, {20, 90, 220}, {200, 30, 30}, {30, 150, 60}};
-    if (truth) {
-      canvas.path(*truth, {0, 0, 0}, 3);
-      legend.push_back({"ground truth", {0, 0, 0}});
-    }
-    int k = 0;
-    for (const auto& tr : trackers) {
-      if (tr->trajectory().size() > 1) canvas.path(tr->trajectory(), colors[k % 4], 2);
-      legend.push_back({tr->name(), colors[k++ % 4]});
-    }
-    if (!o.input.tags.empty()) {
-      const core::TagMap tags = io::read_tags_csv(o.input.tags);
-      const report::Color ref{200, 30, 30}, target{30, 150, 60};
-      for (const auto& t : tags.tags())
-        if (t.has_xy()) canvas.marker(*t.x, *t.y, t.role == core::TagRole::kReference ? ref : target, t.role == core::TagRole::kReference);
-      legend.push_back({"reference tag", ref});
-      legend.push_back({"target tag (true position)", target});
-    }
-    canvas.legend(legend);
-    canvas.save_png((tmp / "images" / "map_trajectories.png").string());
-  }
-
-  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  const tracking::Tracker* lidar = trackers.find("lidar");
   Json timing;
-  timing.num("total_s", total).num("recording_s", std::isnan(first_t) ? std::optional<double>() : last_t - first_t);
-  timing.num("scans", static_cast<double>(scans)).num("rfid_reads", static_cast<double>(reads.size()));
-  timing.num("per_scan_ms", per_scan_ms).null("per_segment_fit_ms").num("per_tag_ms", per_tag_ms);
+  timing["total_s"] = seconds_since(t_start);
+  timing["recording_s"] = number(std::isnan(rec.first_t) ? std::nullopt : std::optional<double>(rec.last_t - rec.first_t));
+  timing["scans"] = rec.scans;
+  timing["rfid_reads"] = rec.reads.size();
+  timing["per_scan_ms"] = number(lidar && rec.scans ? std::optional<double>(1e3 * lidar->report().seconds / rec.scans) : std::nullopt);
+  timing["per_segment_fit_ms"] = number(per_segment_fit_ms(trackers));
+  timing["per_tag_ms"] = number(per_tag_ms);
+  Json stages;
+  stages["read_and_track_s"] = rec.seconds;
+  for (const auto& tr : trackers.all) stages[tr->name() + "_s"] = tr->report().seconds;
+  stages["tags_s"] = tags_s;
+  stages["report_s"] = report_s;
+  timing["stages"] = stages;
   Json summary;
-  summary.obj("trackers", trackers_json).obj("tags", tags_json).obj("timing", timing);
-  write_file_atomically((tmp / "summary.json").string(), [&](std::ostream& out) { out << summary.text() << "\n"; });
-  write_file_atomically((tmp / "metrics.csv").string(), [&](std::ostream& out) { out << metrics.str(); });
+  summary["trackers"] = scores.trackers;
+  summary["tags"] = tags;
+  summary["timing"] = timing;
+  write_file_atomically((tmp / "summary.json").string(), [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
+  write_file_atomically((tmp / "metrics.csv").string(), [&](std::ostream& out) { out << scores.metrics_csv; });
   o.save((tmp / "config.ini").string());
   write_file_atomically((tmp / "report.md").string(), [&](std::ostream& out) {
-    out << "# relock run\n\nRecording: `" << o.input.rawlog << "`\n\n## Trajectory errors\n\n```\n" << metrics.str()
+    out << "# relock run\n\nRecording: `" << o.input.rawlog << "`\n\n## Trajectory errors\n\n```\n" << scores.metrics_csv
         << "```\n\n![trajectories](images/map_trajectories.png)\n\nFigures: `summary.json`; effective configuration: `config.ini`.\n";
   });
   fs::remove_all(final_dir);

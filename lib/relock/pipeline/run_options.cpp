@@ -22,12 +22,17 @@ std::string join(const std::vector<std::string>& v) {
 }
 
 std::vector<core::IniSection> sections_of(RunOptions& o) {
-  std::vector<core::IniSection> s{core::IniSection("input"), core::IniSection("trackers"),
-                                  core::IniSection("filter"), core::IniSection("tags")};
+  std::vector<core::IniSection> s{core::IniSection("input"),   core::IniSection("trackers"),
+                                  core::IniSection("filter"),  core::IniSection("segment"),
+                                  core::IniSection("window"),  core::IniSection("global_start"),
+                                  core::IniSection("tags")};
   o.input.bind(s[0]);
   o.trackers.bind(s[1]);
   o.filter.bind(s[2]);
-  o.tags.bind(s[3]);
+  o.rfid.segment.bind(s[3]);
+  o.rfid.window.bind(s[4]);
+  o.rfid.global.bind(s[5]);
+  o.tags.bind(s[6]);
   return s;
 }
 
@@ -99,6 +104,9 @@ void RunOptions::validate(const std::string& source) const {
   input.validate(source);
   trackers.validate(source);
   filter.validate(source);
+  rfid.segment.validate(source);
+  rfid.window.validate(source);
+  rfid.global.validate(source);
   tags.validate(source);
 }
 

@@ -8,3 +8,7 @@ set_target_properties(relock_pf_compare PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PR
 add_executable(relock_slam_bench slam_bench.cpp)
 target_link_libraries(relock_slam_bench PRIVATE relock::relock)
 set_target_properties(relock_slam_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
+add_executable(relock_rfid_track_bench rfid_track_bench.cpp)
+target_link_libraries(relock_rfid_track_bench PRIVATE relock::relock)
+set_target_properties(relock_rfid_track_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

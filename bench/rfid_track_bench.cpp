@@ -1,0 +1,164 @@
+// RFID-only tracking against odometry-only on simulated runs, many seeds,
+// in the same process: position error after the first metre, heading
+// error, the global fix's error after 1 m of travel, and timings.
+//
+//   relock_rfid_track_bench SCENARIO.ini [--seeds N] [--set Section.key=value ...]
+//                           [--known-start] [--run Section.key=value ...]
+// --set changes the scenario (simulation), --run the tracker's options
+// ([segment], [window], [global_start]).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <numeric>
+#include <string>
+#include <vector>
+
+#include "relock/core/ini_section.h"
+#include "relock/eval/statistics.h"
+#include "relock/eval/trajectory_metrics.h"
+#include "relock/io/antennas_ini.h"
+#include "relock/io/rawlog_reader.h"
+#include "relock/io/tags_csv.h"
+#include "relock/io/tum.h"
+#include "relock/sim/simulator.h"
+#include "relock/tracking/odometry_tracker.h"
+#include "relock/tracking/rfid_tracker.h"
+
+using namespace relock;
+namespace fs = std::filesystem;
+
+namespace {
+
+double mean(const std::vector<double>& v) {
+  return v.empty() ? NAN : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+}
+
+// The travel along the true path at each of its poses.
+double travel_at(const core::Trajectory& truth, double t) {
+  double s = 0;
+  const auto& p = truth.poses();
+  for (std::size_t i = 1; i < p.size() && p[i].t <= t; ++i) s += std::hypot(p[i].pose.x - p[i - 1].pose.x, p[i].pose.y - p[i - 1].pose.y);
+  return s;
+}
+
+}  // namespace
+
+int run(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: %s SCENARIO.ini [--seeds N] [--set S.k=v ...] [--run S.k=v ...] [--known-start]\n", argv[0]);
+    return 2;
+  }
+  std::string scenario_path = argv[1];
+  unsigned seeds = 10;
+  bool known_start = false;
+  std::vector<std::string> sets, runs;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--seeds" && i + 1 < argc) seeds = static_cast<unsigned>(std::stoul(argv[++i]));
+    else if (a == "--set" && i + 1 < argc) sets.push_back(argv[++i]);
+    else if (a == "--run" && i + 1 < argc) runs.push_back(argv[++i]);
+    else if (a == "--known-start") known_start = true;
+    else {
+      std::fprintf(stderr, "error: unknown argument '%s'\n", a.c_str());
+      return 2;
+    }
+  }
+  tracking::RfidTrackingOptions o;
+  {
+    const std::string ini = (fs::temp_directory_path() / "relock_rfid_bench_run.ini").string();
+    std::FILE* f = std::fopen(ini.c_str(), "w");
+    std::fclose(f);
+    std::vector<core::IniSection> sec{core::IniSection("segment"), core::IniSection("window"), core::IniSection("global_start")};
+    o.segment.bind(sec[0]);
+    o.window.bind(sec[1]);
+    o.global.bind(sec[2]);
+    core::load_ini_file(ini, runs, sec);
+  }
+  std::printf("scenario %s, %u seeds, %s start\n", scenario_path.c_str(), seeds, known_start ? "known" : "global");
+  std::printf("%5s %9s %9s %9s %9s %9s %8s %8s %9s %7s %7s\n", "seed", "odo_m", "rfid_m", "rfid_yaw", "err_at_1m", "fix_at_m",
+              "accept", "reject", "seg_ms", "glob_s", "x_rt");
+  std::vector<double> odo_err, rfid_err, rfid_yaw, fix_err, seg_ms, glob_s, rt;
+  std::size_t fixes_ok = 0, fixes = 0, wrong = 0;
+  const std::string dir = (fs::temp_directory_path() / "relock_rfid_bench").string();
+  for (unsigned seed = 1; seed <= seeds; ++seed) {
+    auto args = sets;
+    args.push_back("scenario.seed=" + std::to_string(seed));
+    const sim::Scenario s = sim::Scenario::load(scenario_path, args);
+    const auto out = sim::simulate(s, dir);
+    const auto truth = io::read_tum(out.ground_truth);
+    const auto tags = io::read_tags_csv(out.tags);
+    const auto mounts = io::read_antennas_ini(out.antennas);
+    std::optional<core::Pose2D> start;
+    if (known_start) start = truth.poses().front().pose;
+    tracking::RfidTracker rfid(tags, mounts, o, start);
+    tracking::OdometryTracker odo(truth.poses().front().pose);
+    io::RawlogReader r(out.rawlog);
+    io::RawlogEvent e;
+    while (r.next(e)) {
+      odo.process(e);
+      rfid.process(e);
+    }
+    const auto eo = eval::trajectory_errors(odo.trajectory(), truth);
+    const auto er = eval::trajectory_errors(rfid.trajectory(), truth);
+    // The global start's outcome as the acceptance states it: the error
+    // once the robot has travelled 1 m (the first fix comes before).
+    double fe = NAN, fat = NAN;
+    for (const auto& est : rfid.estimates())
+      if (est.global && est.accepted) {
+        fat = travel_at(truth, est.t);
+        break;
+      }
+    double t1 = NAN;
+    for (const auto& p : truth.poses())
+      if (travel_at(truth, p.t) >= 1.0) {
+        t1 = p.t;
+        break;
+      }
+    if (std::isfinite(fat) && !rfid.trajectory().empty()) {
+      const auto ep = rfid.trajectory().interpolate(t1);
+      const auto tp = truth.interpolate(t1);
+      if (ep && tp) {
+        fe = std::hypot(ep->x - tp->x, ep->y - tp->y);
+        ++fixes;
+        if (fe < 0.3) ++fixes_ok; else ++wrong;
+      }
+    }
+    std::vector<double> ms;
+    double gs = 0;
+    for (const auto& est : rfid.estimates()) (est.global ? gs : (ms.push_back(1e3 * est.seconds), gs)) += est.global ? est.seconds : 0;
+    const double seg = ms.empty() ? NAN : eval::percentile(ms, 0.5);
+    std::size_t rej = 0;
+    for (const auto& [k, v] : rfid.counts().rejected) rej += v;
+    const double real_time = out.duration_s / std::max(rfid.report().seconds, 1e-9);
+    const double em = er && er->ate_mean_after_1m ? *er->ate_mean_after_1m : NAN;
+    const double om = eo && eo->ate_mean_after_1m ? *eo->ate_mean_after_1m : NAN;
+    std::printf("%5u %9.4f %9.4f %9.3f %9.4f %9.3f %8zu %8zu %9.3f %7.3f %7.0f\n", seed, om, em, er ? er->yaw_rmse_deg : NAN, fe, fat,
+                rfid.counts().accepted, rej, seg, gs, real_time);
+    for (const auto& [k, v] : rfid.counts().rejected) std::printf("        rejected %zu: %s\n", v, k.c_str());
+    if (std::isfinite(om)) odo_err.push_back(om);
+    if (std::isfinite(em)) rfid_err.push_back(em);
+    if (er) rfid_yaw.push_back(er->yaw_rmse_deg);
+    if (std::isfinite(fe)) fix_err.push_back(fe);
+    if (std::isfinite(seg)) seg_ms.push_back(seg);
+    glob_s.push_back(gs);
+    rt.push_back(real_time);
+  }
+  std::printf("mean  %9.4f %9.4f %9.3f %9.4f %9s %8s %8s %9.3f %7.3f %7.0f\n", mean(odo_err), mean(rfid_err), mean(rfid_yaw),
+              mean(fix_err), "", "", "", mean(seg_ms), mean(glob_s), mean(rt));
+  std::printf("error < 0.3 m after 1 m of travel: %zu of %u seeds (%zu wrong, %u without a fix by then)\n", fixes_ok, seeds, wrong,
+              seeds - static_cast<unsigned>(fixes));
+  std::printf("rfid / odometry mean error after 1 m: %.3f\n", mean(rfid_err) / mean(odo_err));
+  return 0;
+}
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
+}

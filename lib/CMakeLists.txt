@@ -33,6 +33,7 @@ add_library(relock STATIC
   relock/eval/trajectory_metrics.cpp
   relock/lidar/icp_matcher.cpp
   relock/lidar/icp_slam.cpp
+  relock/lidar/likelihood_grid.cpp
   relock/pipeline/run.cpp
   relock/pipeline/run_options.cpp
   relock/report/map_canvas.cpp

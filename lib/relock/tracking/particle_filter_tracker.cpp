@@ -16,6 +16,7 @@
 #include <random>
 
 #include "relock/lidar/icp_matcher.h"
+#include "relock/lidar/likelihood_grid.h"
 #include "relock/tracking/odometry_tracker.h"
 #include "relock/tracking/sensor_model.h"
 
@@ -202,7 +203,7 @@ ParticleFilterTracker::ParticleFilterTracker(std::string name, std::shared_ptr<c
   m.start = start;
   m.rng.seed(o.seed);
   mrpt::random::getRandomGenerator().randomize(o.seed);  // MRPT's own draws (prediction, resampling)
-  m.grid = std::make_shared<mrpt::maps::COccupancyGridMap2D>(*grid);
+  m.grid = lidar::likelihood_grid(*grid);
   auto& lo = m.grid->likelihoodOptions;
   lo.likelihoodMethod = mrpt::maps::COccupancyGridMap2D::lmLikelihoodField_Thrun;
   lo.LF_stdHit = static_cast<float>(o.lf_std_hit);

@@ -1,0 +1,57 @@
+#include "relock/lidar/likelihood_grid.h"
+
+#include <gtest/gtest.h>
+#include <mrpt/maps/COccupancyGridMap2D.h>
+#include <mrpt/obs/CObservation2DRangeScan.h>
+#include <mrpt/poses/CPose3D.h>
+
+#include <cmath>
+
+namespace relock::lidar {
+namespace {
+
+// A room whose walls are the grid's outermost cells, as relock's simulator
+// and many cropped maps draw them; a 360-degree scan simulated by MRPT at
+// P; the pose of best likelihood-field fit over a 2.5 mm grid around P.
+std::pair<double, double> likelihood_optimum(mrpt::maps::COccupancyGridMap2D& g, double px, double py) {
+  mrpt::obs::CObservation2DRangeScan scan;
+  scan.aperture = 2 * M_PI;
+  scan.maxRange = 12;
+  scan.resizeScan(360);
+  g.laserScanSimulator(scan, mrpt::poses::CPose2D(px, py, 0.3), 0.5f, 360, 0, 1, 0);
+  auto& lo = g.likelihoodOptions;
+  lo.likelihoodMethod = mrpt::maps::COccupancyGridMap2D::lmLikelihoodField_Thrun;
+  lo.LF_stdHit = 0.05f;
+  lo.LF_decimation = 1;
+  double best = -1e300, bx = 0, by = 0;
+  for (double dx = -0.1; dx <= 0.1001; dx += 0.0025)
+    for (double dy = -0.1; dy <= 0.1001; dy += 0.0025) {
+      const double l = g.computeObservationLikelihood(scan, mrpt::poses::CPose3D(px + dx, py + dy, 0, 0.3, 0, 0));
+      if (l > best) best = l, bx = dx, by = dy;
+    }
+  return {bx, by};
+}
+
+TEST(LikelihoodGrid, AScanAtPPeaksWithin5mmOfPEvenWithWallsOnTheBorder) {
+  mrpt::maps::COccupancyGridMap2D room(0, 4, 0, 3, 0.05f);
+  room.fill(1.0f);
+  const int nx = static_cast<int>(room.getSizeX()), ny = static_cast<int>(room.getSizeY());
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j)
+      if (i == 0 || j == 0 || i == nx - 1 || j == ny - 1) room.setCell(i, j, 0.0f);
+  auto loaded = likelihood_grid(room);
+  // Every cell keeps its world position; the margin is unknown.
+  EXPECT_EQ(loaded->getSizeX(), room.getSizeX() + 2 * kLikelihoodMarginCells);
+  EXPECT_NEAR(loaded->getCell(loaded->x2idx(3.975), loaded->y2idx(1.5)), 0.0, 0.01);
+  EXPECT_NEAR(loaded->getCell(loaded->x2idx(3.925), loaded->y2idx(1.5)), 1.0, 0.01);
+  EXPECT_NEAR(loaded->getCell(loaded->x2idx(4.025), loaded->y2idx(1.5)), 0.5, 0.01);
+  const auto [dx, dy] = likelihood_optimum(*loaded, 1.37, 1.21);
+  EXPECT_LE(std::abs(dx), 0.005);
+  EXPECT_LE(std::abs(dy), 0.005);
+  // Without the margin MRPT's field is a whole cell off: the reason for it.
+  const auto [rx, ry] = likelihood_optimum(room, 1.37, 1.21);
+  EXPECT_GT(std::hypot(rx, ry), 0.03);
+}
+
+}  // namespace
+}  // namespace relock::lidar

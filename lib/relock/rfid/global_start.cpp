@@ -137,10 +137,25 @@ GlobalStartResult solve_global_start(const GlobalStartProblem& pb, const GlobalS
       phase_ll -= 0.5 * weight_scale * (pb.piece_weight.empty() ? 1.0 : pb.piece_weight[thin[i].piece]) * e[i] * e[i];
     return Solution{f, detection_log_likelihood(pb, f.pose, o) + phase_ll};
   };
+  // Each read tag bounds where the anchor can be: within read range of
+  // the tag at the read (generously: the range is soft), plus the path
+  // from that read to the anchor, plus a grid step (a hypothesis need only
+  // lie near enough for its fit to converge).
+  std::vector<double> reach(pb.references.size(), std::numeric_limits<double>::infinity());
+  for (const auto& r : pb.reads) {
+    for (std::size_t k = 0; k < pb.references.size(); ++k)
+      if (pb.references[k] == r.tag) reach[k] = std::min(reach[k], 1.5 * o.read_range_m + r.antenna.norm() + o.grid_m);
+  }
+  const auto plausible = [&](double x, double y) {
+    for (std::size_t k : pb.read_references)
+      if (std::hypot(x - pb.references[k].x(), y - pb.references[k].y()) > reach[k]) return false;
+    return true;
+  };
   const double mount_yaw = pb.mounts.empty() ? 0.0 : pb.mounts[main].yaw;
   std::vector<Solution> coarse;
   for (double y = y0 + 0.5 * o.grid_m; y < y1; y += o.grid_m)
     for (double x = x0 + 0.5 * o.grid_m; x < x1; x += o.grid_m) {
+      if (!plausible(x, y)) continue;
       const double yaw0 = std::atan2(centroid.y() - y, centroid.x() - x) - mount_yaw;
       for (unsigned h = 0; h < H; ++h) {
         ++out.hypotheses;

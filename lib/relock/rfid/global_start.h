@@ -16,7 +16,7 @@ namespace relock::rfid {
 /// [global_start]: finding the robot from RFID alone, with no prior pose.
 struct GlobalStartOptions {
   double initial_travel_m = 0.5;  // travel before the first attempt
-  double retry_m = 0.25;          // further travel before the next attempt
+  double retry_m = 0.25;          // further travel before the next attempt (doubled after each failure, up to max_travel_m)
   double max_travel_m = 2.0;      // an attempt uses at most this much of the latest path
   double grid_m = 1.0;            // spacing of the start hypotheses
   unsigned headings = 0;          // per grid point; 0: 2 (opposite) with two or more antennas reading, 8 with one

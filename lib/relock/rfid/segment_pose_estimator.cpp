@@ -89,7 +89,7 @@ struct SegmentPoseEstimator::Stretch {
 SegmentPoseEstimator::SegmentPoseEstimator(const core::TagMap& tags, core::AntennaMounts mounts, SegmentOptions segment,
                                            WindowOptions window, GlobalStartOptions global,
                                            std::optional<core::Pose2D> start)
-    : mounts_(std::move(mounts)), so_(segment), wo_(window), go_(global), start_(start) {
+    : mounts_(std::move(mounts)), so_(segment), wo_(window), go_(global), start_(start), retry_m_(global.retry_m) {
   for (const auto& t : tags.tags()) {
     roles_[t.epc] = t.role;
     if (t.role != core::TagRole::kReference) continue;
@@ -366,6 +366,7 @@ bool SegmentPoseEstimator::doubt() {
   tracking_ = false;
   search_start_ = window_start(newest(), go_.max_travel_m);
   last_attempt_travel_ = -1e300;
+  retry_m_ = go_.retry_m;
   doubts_ = 0;
   ++counts_.lost;
   anchors_.clear();
@@ -591,8 +592,12 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::add_odometry(double t, cons
   std::optional<SegmentEstimate> out;
   const double travel = samples_.back().travel;
   if (!tracking_) {
-    if (travel - at(search_start_).travel >= go_.initial_travel_m && travel - last_attempt_travel_ >= go_.retry_m)
+    if (travel - at(search_start_).travel >= go_.initial_travel_m && travel - last_attempt_travel_ >= retry_m_) {
       out = try_global();
+      // A failed attempt costs every hypothesis: back off (bad data, a
+      // stretch without tags) up to the longest path an attempt uses.
+      retry_m_ = out && out->accepted ? go_.retry_m : std::min(2.0 * retry_m_, go_.max_travel_m);
+    }
   } else if (travel - at(segment_start_).travel >= so_.length_m) {
     out = fit_segment();
     if (tracking_) segment_start_ = newest();

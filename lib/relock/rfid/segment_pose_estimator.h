@@ -179,6 +179,7 @@ class SegmentPoseEstimator {
   bool tracking_ = false;
   std::size_t search_start_ = 0, segment_start_ = 0;
   double last_attempt_travel_ = -1e300;
+  double retry_m_ = 0.0;  // travel before the next attempt: retry_m, doubled after each failure
   unsigned doubts_ = 0;
   Eigen::Matrix3d cov_ = Eigen::Matrix3d::Identity();
   std::vector<core::TimedPose2D> fixed_path_;

@@ -54,6 +54,7 @@ add_library(relock STATIC
   relock/sim/simulator.cpp
   relock/sim/world.cpp
   relock/tracking/filter_options.cpp
+  relock/tracking/fusion_options.cpp
   relock/tracking/odometry_tracker.cpp
   relock/tracking/particle_filter_tracker.cpp
   relock/tracking/rfid_tracker.cpp

@@ -2,6 +2,7 @@ include(GoogleTest)
 
 add_executable(relock_tests
   test_util.cpp
+  tracking/recording.cpp
   core/ini_section_test.cpp
   core/trajectory_test.cpp
   io/carmen_test.cpp
@@ -20,6 +21,7 @@ add_executable(relock_tests
   eval/trajectory_metrics_test.cpp
   tracking/trackers_test.cpp
   tracking/rfid_tracker_test.cpp
+  tracking/fused_tracker_test.cpp
   app/cli_test.cpp
 )
 target_include_directories(relock_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

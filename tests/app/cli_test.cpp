@@ -161,12 +161,12 @@ TEST(Cli, RunWritesEveryOutputAndTracksLabDesks) {
   ASSERT_EQ(relock("run " RELOCK_SOURCE_DIR "/config/lab_desks_run.ini --out " + d + "/out", out), 0) << out;
   for (const char* f : {"summary.json", "metrics.csv", "config.ini", "report.md", "trajectories/odometry.tum",
                         "trajectories/lidar.tum", "trajectories/rfid.tum", "trajectories/ground_truth.tum",
-                        "tags_lidar.csv", "tags_rfid.csv",
+                        "trajectories/fused.tum", "tags_lidar.csv", "tags_rfid.csv", "tags_fused.csv",
                         "images/map_trajectories.png"})
     EXPECT_TRUE(relock::test::exists(d + "/out/" + f)) << f;
   std::ifstream js(d + "/out/summary.json");
   const std::string summary((std::istreambuf_iterator<char>(js)), {});
-  EXPECT_NE(summary.find("\"fused\": null"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"rfid_poses\""), std::string::npos) << summary;
   EXPECT_NE(summary.find("\"rejected_by_reason\""), std::string::npos) << summary;
   EXPECT_EQ(summary.find("\"per_segment_fit_ms\": null"), std::string::npos) << summary;
   EXPECT_NE(summary.find("\"per_scan_ms\""), std::string::npos);

@@ -14,34 +14,15 @@
 #include "relock/io/tum.h"
 #include "relock/sim/simulator.h"
 #include "test_util.h"
+#include "tracking/recording.h"
 
 namespace relock::tracking {
 namespace {
 
-struct Recording {
-  std::vector<io::RawlogEvent> events;
-  core::Trajectory truth;
-  core::TagMap tags;
-  core::AntennaMounts mounts;
-};
+using test::Recording;
 
-Recording load(const std::string& base) {
-  Recording r;
-  io::RawlogReader reader(base + ".rawlog");
-  io::RawlogEvent e;
-  while (reader.next(e)) r.events.push_back(e);
-  r.truth = io::read_tum(base + ".gt.tum");
-  r.tags = io::read_tags_csv(base + ".tags.csv");
-  r.mounts = io::read_antennas_ini(base + ".antennas.ini");
-  return r;
-}
-
-const Recording& bundled(const std::string& name) {
-  static std::map<std::string, Recording> cache;
-  auto it = cache.find(name);
-  if (it == cache.end()) it = cache.emplace(name, load(std::string(RELOCK_SOURCE_DIR) + "/rawlogs/" + name)).first;
-  return it->second;
-}
+Recording load(const std::string& base) { return test::load_recording(base); }
+const Recording& bundled(const std::string& name) { return test::bundled_recording(name); }
 
 std::unique_ptr<RfidTracker> track(const Recording& r, bool known_start, const core::TagMap* tags = nullptr,
                                    const RfidTrackingOptions& o = {}) {

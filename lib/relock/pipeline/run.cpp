@@ -74,6 +74,7 @@ Inputs read_inputs(const RunOptions& o, const std::function<void(const std::stri
 struct Trackers {
   std::vector<std::unique_ptr<tracking::Tracker>> all;
   const tracking::RfidTracker* rfid = nullptr;
+  const tracking::ParticleFilterTracker* fused = nullptr;
   const tracking::Tracker* find(const std::string& name) const {
     for (const auto& t : all)
       if (t->name() == name) return t.get();
@@ -95,15 +96,25 @@ Trackers make_trackers(const RunOptions& o, const Inputs& in, const std::functio
       warn("lidar: the initial pose lies in an occupied or unknown cell of the map");
     tr.all.push_back(std::make_unique<tracking::ParticleFilterTracker>("lidar", in.grid, o.filter, in.start));
   }
-  if (enabled(o, "rfid")) {
-    if (!in.tags) throw Error("[input] tags is required by the rfid tracker (its reference tags)");
+  const auto need_references = [&](const char* who) {
+    if (!in.tags) throw Error(std::string("[input] tags is required by the ") + who + " tracker (its reference tags)");
     if (in.tags->count(core::TagRole::kReference) == 0)
-      throw Error(o.input.tags + ": no reference tag: the rfid tracker needs tags of known position");
+      throw Error(o.input.tags + ": no reference tag: the " + who + " tracker needs tags of known position");
+  };
+  if (enabled(o, "rfid")) {
+    need_references("rfid");
     auto rfid = std::make_unique<tracking::RfidTracker>(*in.tags, in.mounts, o.rfid, in.start);
     tr.rfid = rfid.get();
     tr.all.push_back(std::move(rfid));
   }
-  if (enabled(o, "fused")) warn("fused tracker: not available in this version; its figures are null");
+  if (enabled(o, "fused")) {
+    if (!in.grid) throw Error("[input] map is required by the fused tracker");
+    need_references("fused");
+    auto fused = std::make_unique<tracking::ParticleFilterTracker>(
+        "fused", in.grid, o.filter, in.start, tracking::RfidFusion{*in.tags, in.mounts, o.rfid, o.fusion});
+    tr.fused = fused.get();
+    tr.all.push_back(std::move(fused));
+  }
   return tr;
 }
 
@@ -145,8 +156,7 @@ Recording track(const RunOptions& o, Trackers& trackers, const RunCallbacks& cb,
 }
 
 // The RFID tracker's own figures: its segment estimates and what it refused.
-Json rfid_segments_json(const tracking::RfidTracker& rfid) {
-  const auto& c = rfid.counts();
+Json segments_json(const rfid::EstimatorCounts& c) {
   Json rejected = Json::object();
   for (const auto& [why, count] : c.rejected) rejected[why] = count;
   std::size_t n_rejected = 0;
@@ -207,7 +217,18 @@ Scores score_trackers(const Trackers& trackers, const Inputs& in, const fs::path
     }
     j["relocalizations"] = tr->report().relocalizations;
     j["seconds"] = tr->report().seconds;
-    if (trackers.rfid == tr) j["segments"] = rfid_segments_json(*trackers.rfid);
+    if (trackers.rfid == tr) j["segments"] = segments_json(trackers.rfid->counts());
+    if (trackers.fused == tr) {
+      const auto& f = *trackers.fused->fusion_counts();
+      Json poses;
+      poses["used"] = f.used;
+      poses["down_weighted"] = f.down_weighted;
+      poses["rejected_gate"] = f.rejected_gate;
+      poses["injected"] = f.injected;
+      poses["seeded_from_rfid"] = f.seeded_from_rfid;
+      j["rfid_poses"] = poses;
+      j["segments"] = segments_json(*trackers.fused->rfid_counts());
+    }
     s.trackers[name] = j;
   }
   if (in.truth) io::write_tum((dir / "trajectories" / "ground_truth.tum").string(), *in.truth);
@@ -315,10 +336,8 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   Trackers trackers = make_trackers(o, in, warn);
   const Recording rec = track(o, trackers, cb, warn);
   const core::AntennaMounts& mounts = in.mounts.empty() ? rec.mounts : in.mounts;
-  if (trackers.rfid) {
-    const auto& c = trackers.rfid->counts();
-    if (c.reads_unknown_epc) warn("rfid: " + std::to_string(c.reads_unknown_epc) + " reads of EPCs in no tag list (ignored)");
-  }
+  const rfid::EstimatorCounts* rc = trackers.rfid ? &trackers.rfid->counts() : trackers.fused ? trackers.fused->rfid_counts() : nullptr;
+  if (rc && rc->reads_unknown_epc) warn(std::to_string(rc->reads_unknown_epc) + " reads of EPCs in no tag list (ignored)");
 
   // Write into a fresh folder beside the target, then move it into place.
   const fs::path final_dir(out_dir), tmp = final_dir.string() + ".tmp";

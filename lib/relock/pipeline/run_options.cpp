@@ -25,14 +25,15 @@ std::vector<core::IniSection> sections_of(RunOptions& o) {
   std::vector<core::IniSection> s{core::IniSection("input"),   core::IniSection("trackers"),
                                   core::IniSection("filter"),  core::IniSection("segment"),
                                   core::IniSection("window"),  core::IniSection("global_start"),
-                                  core::IniSection("tags")};
+                                  core::IniSection("fusion"),  core::IniSection("tags")};
   o.input.bind(s[0]);
   o.trackers.bind(s[1]);
   o.filter.bind(s[2]);
   o.rfid.segment.bind(s[3]);
   o.rfid.window.bind(s[4]);
   o.rfid.global.bind(s[5]);
-  o.tags.bind(s[6]);
+  o.fusion.bind(s[6]);
+  o.tags.bind(s[7]);
   return s;
 }
 
@@ -107,6 +108,7 @@ void RunOptions::validate(const std::string& source) const {
   rfid.segment.validate(source);
   rfid.window.validate(source);
   rfid.global.validate(source);
+  fusion.validate(source);
   tags.validate(source);
 }
 

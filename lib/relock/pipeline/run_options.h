@@ -6,6 +6,7 @@
 #include "relock/core/ini_section.h"
 #include "relock/core/pose.h"
 #include "relock/tracking/filter_options.h"
+#include "relock/tracking/fusion_options.h"
 #include "relock/tracking/rfid_tracker.h"
 
 namespace relock::pipeline {
@@ -47,6 +48,7 @@ struct RunOptions {
   TrackerOptions trackers;
   tracking::FilterOptions filter;
   tracking::RfidTrackingOptions rfid;  // [segment], [window], [global_start]
+  tracking::FusionOptions fusion;      // [fusion]
   TagOptions tags;
 
   /// Loads `path`, applying `overrides` ("Section.key=value") on top, resolves

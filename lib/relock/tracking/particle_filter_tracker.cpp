@@ -15,14 +15,21 @@
 #include <limits>
 #include <random>
 
+#include <Eigen/Dense>
+
 #include "relock/lidar/icp_matcher.h"
 #include "relock/lidar/likelihood_grid.h"
+#include "relock/rfid/segment_pose_estimator.h"
 #include "relock/tracking/odometry_tracker.h"
 #include "relock/tracking/sensor_model.h"
 
 namespace relock::tracking {
 
 using mrpt::bayes::CParticleFilter;
+
+namespace {
+Eigen::Matrix3d diagonal(double a, double b, double c) { return Eigen::Vector3d(a, b, c).asDiagonal(); }
+}  // namespace
 
 struct ParticleFilterTracker::Impl {
   std::shared_ptr<mrpt::maps::COccupancyGridMap2D> grid;  // MRPT wants a mutable map for its caches
@@ -40,6 +47,19 @@ struct ParticleFilterTracker::Impl {
   double last_odo_t = -std::numeric_limits<double>::infinity();
   core::Trajectory traj;
   TrackerReport report;
+  double last_update_t = -std::numeric_limits<double>::infinity();
+
+  // Fused tracking: the RFID segment estimator and its poses waiting for an update.
+  struct PendingPose {
+    core::PoseMeasurement m;
+    core::Pose2D odometry;  // the odometry pose at the measurement's time
+  };
+  std::unique_ptr<rfid::SegmentPoseEstimator> rfid;
+  RfidFusion fusion;
+  FusionCounts fc;
+  std::vector<PendingPose> pending;
+  unsigned disagreements = 0;
+  bool rfid_agrees = false;
 
   std::vector<core::Pose2D> particles() const {
     std::vector<core::Pose2D> out;
@@ -118,32 +138,66 @@ struct ParticleFilterTracker::Impl {
     return {m.x(), m.y(), m.phi()};
   }
 
+  // Particle mean and covariance (x, y, yaw; the heading about the mean's).
+  Eigen::Matrix3d covariance() const {
+    double top = -std::numeric_limits<double>::infinity();
+    for (const auto& p : pdf.m_particles) top = std::max(top, p.log_w);
+    const core::Pose2D m = mean();
+    Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
+    double w = 0;
+    for (const auto& p : pdf.m_particles) {
+      const double wi = std::exp(p.log_w - top);
+      const Eigen::Vector3d d(p.d.x - m.x, p.d.y - m.y, core::wrap_to_pi(p.d.phi - m.yaw));
+      c += wi * d * d.transpose();
+      w += wi;
+    }
+    return c / w;
+  }
+
   void inject(double fraction) {
-    // Replace the least likely particles by poses over the free space.
+    std::uniform_real_distribution<double> ux(grid->getXMin(), grid->getXMax()), uy(grid->getYMin(), grid->getYMax()),
+        uyaw(-M_PI, M_PI);
+    replace_least_likely(fraction, [&] {
+      double x = 0, y = 0;
+      for (int tries = 0; tries < 1000; ++tries) {
+        x = ux(rng), y = uy(rng);
+        if (grid->getPos(x, y) > 0.7f) break;
+      }
+      return core::Pose2D{x, y, uyaw(rng)};
+    });
+  }
+
+  // Particles where the tags say the robot is, drawn from the RFID pose's
+  // (widened) Gaussian.
+  void inject_around(const core::Pose2D& z, const Eigen::Matrix3d& cov, double fraction) {
+    const Eigen::Matrix3d L = (4.0 * cov).llt().matrixL();
+    std::normal_distribution<double> n01(0.0, 1.0);
+    replace_least_likely(fraction, [&] {
+      const Eigen::Vector3d d = L * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+      return core::Pose2D{z.x + d.x(), z.y + d.y(), core::wrap_to_pi(z.yaw + d.z())};
+    });
+    ++fc.injected;
+  }
+
+  template <class Draw>
+  void replace_least_likely(double fraction, Draw draw) {
     const std::size_t n = static_cast<std::size_t>(fraction * pdf.m_particles.size());
     if (n == 0) return;
     std::vector<std::size_t> order(pdf.m_particles.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
     std::partial_sort(order.begin(), order.begin() + n, order.end(),
                       [&](std::size_t a, std::size_t b) { return pdf.m_particles[a].log_w < pdf.m_particles[b].log_w; });
-    std::uniform_real_distribution<double> ux(grid->getXMin(), grid->getXMax()), uy(grid->getYMin(), grid->getYMax()),
-        uyaw(-M_PI, M_PI);
     // Injected particles weigh as the median one: a chance, not a verdict.
     std::vector<double> w;
     for (const auto& p : pdf.m_particles) w.push_back(p.log_w);
     std::nth_element(w.begin(), w.begin() + w.size() / 2, w.end());
     const double top = w[w.size() / 2];
     for (std::size_t k = 0; k < n; ++k) {
-      double x = 0, y = 0;
-      for (int tries = 0; tries < 1000; ++tries) {
-        x = ux(rng), y = uy(rng);
-        if (grid->getPos(x, y) > 0.7f) break;
-      }
+      const core::Pose2D q = draw();
       auto& p = pdf.m_particles[order[k]];
-      p.d = mrpt::math::TPose2D(x, y, uyaw(rng));
+      p.d = mrpt::math::TPose2D(q.x, q.y, q.yaw);
       p.log_w = top;
     }
-    ++report.relocalizations;
   }
 
   void update(const mrpt::obs::CObservation2DRangeScan::Ptr& scan, double t) {
@@ -154,17 +208,14 @@ struct ParticleFilterTracker::Impl {
       return;
     }
     if (!odo_now) return;  // no motion reference yet
+    if (!initialized && rfid && !start) return;  // fused, global start: the RFID fix seeds the particles
     if (!initialized) initialize(*scan);
-    const core::Pose2D inc = relative(*odo_now, odo_at_update ? *odo_at_update : *odo_now);
-    mrpt::obs::CActionCollection acts;
-    mrpt::obs::CActionRobotMovement2D act;
-    act.computeFromOdometry(mrpt::poses::CPose2D(inc.x, inc.y, inc.yaw), motion);
-    act.timestamp = scan->timestamp;
-    acts.insert(act);
+    auto acts = motion_since_update(scan->timestamp);
     mrpt::obs::CSensoryFrame sf;
     sf.insert(scan);
     pf.executeOn(pdf, &acts, &sf);
     odo_at_update = odo_now;
+    last_update_t = t;
     ++report.updates;
 
     const core::Pose2D guess = mean();
@@ -188,17 +239,132 @@ struct ParticleFilterTracker::Impl {
       w_slow = w_slow == 0 ? score : w_slow + o.alpha_slow * (score - w_slow);
       w_fast = w_fast == 0 ? score : w_fast + o.alpha_fast * (score - w_fast);
       const double frac = std::max(0.0, 1.0 - w_fast / w_slow);
-      if (goodness < o.icp_min_goodness && frac > 0.5) inject(std::min(frac, 0.5));
+      if (goodness < o.icp_min_goodness && frac > 0.5) {
+        // Lost: with RFID, where the tags say; else anywhere free.
+        if (rfid && rfid->localized())
+          inject_around(rfid->pose(), rfid->covariance() + floor_covariance(), std::min(frac, 0.5));
+        else
+          inject(std::min(frac, 0.5));
+        ++report.relocalizations;
+      }
     }
+    apply_pending();
     estimate = mean();
-    (void)t;
+  }
+
+  Eigen::Matrix3d floor_covariance() const {
+    const auto& f = fusion.fusion;
+    return diagonal(f.min_std_xy * f.min_std_xy, f.min_std_xy * f.min_std_xy, f.min_std_yaw * f.min_std_yaw);
+  }
+
+  // The motion since the last update, as MRPT's action.
+  mrpt::obs::CActionCollection motion_since_update(mrpt::Clock::time_point stamp) const {
+    const core::Pose2D inc = relative(*odo_now, odo_at_update ? *odo_at_update : *odo_now);
+    mrpt::obs::CActionCollection acts;
+    mrpt::obs::CActionRobotMovement2D act;
+    act.computeFromOdometry(mrpt::poses::CPose2D(inc.x, inc.y, inc.yaw), motion);
+    act.timestamp = stamp;
+    acts.insert(act);
+    return acts;
+  }
+
+  // No scan for a while and an RFID pose waiting: predict alone, then weigh.
+  void predict_and_apply(double t) {
+    auto acts = motion_since_update(mrpt::Clock::fromDouble(t));
+    mrpt::obs::CSensoryFrame empty;
+    pf.executeOn(pdf, &acts, &empty);
+    odo_at_update = odo_now;
+    last_update_t = t;
+    apply_pending();
+    estimate = mean();
+  }
+
+  void on_segment(const rfid::SegmentEstimate& e, const core::Pose2D& odometry, double t) {
+    if (!e.accepted) return;
+    if (!initialized && !start && e.global) {
+      // Global start: particles around the RFID fix; the scans weigh them next.
+      const auto& f = fusion.fusion;
+      const Eigen::Matrix3d c = e.covariance * f.covariance_scale +
+                                diagonal(f.seed_std_xy * f.seed_std_xy, f.seed_std_xy * f.seed_std_xy, f.seed_std_yaw * f.seed_std_yaw);
+      pdf.resetDeterministic(mrpt::math::TPose2D(e.pose.x, e.pose.y, e.pose.yaw), o.global_particles);
+      const Eigen::Matrix3d L = c.llt().matrixL();
+      std::normal_distribution<double> n01(0.0, 1.0);
+      for (auto& p : pdf.m_particles) {
+        const Eigen::Vector3d d = L * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+        p.d = mrpt::math::TPose2D(e.pose.x + d.x(), e.pose.y + d.y(), core::wrap_to_pi(e.pose.yaw + d.z()));
+        p.log_w = 0;
+      }
+      initialized = true;
+      odo_at_update = odometry;
+      last_update_t = t;
+      estimate = e.pose;
+      fc.seeded_from_rfid = true;
+      return;
+    }
+    pending.push_back({e.measurement(), odometry});
+  }
+
+  // The waiting RFID poses, carried by the odometry to the filter's last
+  // update, gated and weighed.
+  void apply_pending() {
+    if (pending.empty() || !initialized || !odo_at_update) return;
+    const auto& f = fusion.fusion;
+    for (const auto& p : pending) {
+      const core::Pose2D shift = relative(*odo_at_update, p.odometry);
+      core::PoseMeasurement z = p.m;
+      z.pose = compose(p.m.pose, shift);
+      const double ds = std::hypot(shift.x, shift.y);
+      const auto& so = fusion.rfid.segment;
+      const double vxy = so.odometry_std_xy * so.odometry_std_xy * ds, vyaw = so.odometry_std_yaw * so.odometry_std_yaw * ds;
+      z.covariance = p.m.covariance * f.covariance_scale + floor_covariance() + diagonal(vxy, vxy, vyaw);
+      const core::Pose2D m = mean();
+      const Eigen::Vector3d d(m.x - z.pose.x, m.y - z.pose.y, core::wrap_to_pi(m.yaw - z.pose.yaw));
+      const double d2 = d.dot((covariance() + z.covariance).ldlt().solve(d));
+      if (!(d2 <= f.gate_chi2)) {
+        ++fc.rejected_gate;
+        rfid_agrees = false;
+        // The tags keep saying elsewhere, sharply: put particles there too
+        // (symmetric aisles fool the lidar, not the tags). A vague RFID
+        // pose (few tags in view) breaks the streak.
+        const double sd = std::sqrt(std::max(p.m.covariance(0, 0), p.m.covariance(1, 1)));
+        if (sd > f.inject_max_std) {
+          disagreements = 0;
+          continue;
+        }
+        if (++disagreements >= f.inject_after) {
+          inject_around(z.pose, z.covariance, f.inject_fraction);
+          disagreements = 0;
+        }
+        continue;
+      }
+      disagreements = 0;
+      rfid_agrees = true;
+      if (d2 > 7.81) ++fc.down_weighted;  // beyond the 95 % ellipse (3 dof)
+      std::vector<double> log_w(pdf.m_particles.size());
+      for (std::size_t i = 0; i < log_w.size(); ++i) log_w[i] = pdf.m_particles[i].log_w;
+      RobustPoseMeasurementModel("rfid", z, f.gate_chi2, f.outlier_weight).weigh(particles(), log_w);
+      for (std::size_t i = 0; i < log_w.size(); ++i) pdf.m_particles[i].log_w = log_w[i];
+      pdf.normalizeWeights();
+      ++fc.used;
+    }
+    pending.clear();
+    // The loop of the publication with the filter in place of the chain,
+    // only while the two agree: a disagreeing estimator keeps its own view.
+    if (f.anchor_on_filter && rfid_agrees && rfid->localized() && spread() <= f.anchor_max_spread)
+      rfid->reanchor(mean(), covariance());
   }
 };
 
 ParticleFilterTracker::ParticleFilterTracker(std::string name, std::shared_ptr<const mrpt::maps::COccupancyGridMap2D> grid,
-                                             const FilterOptions& o, std::optional<core::Pose2D> start)
+                                             const FilterOptions& o, std::optional<core::Pose2D> start,
+                                             std::optional<RfidFusion> rfid)
     : name_(std::move(name)), impl_(std::make_unique<Impl>()) {
   auto& m = *impl_;
+  if (rfid) {
+    m.fusion = *rfid;
+    m.rfid = std::make_unique<rfid::SegmentPoseEstimator>(rfid->tags, rfid->mounts, rfid->rfid.segment, rfid->rfid.window,
+                                                          rfid->rfid.global, start);
+  }
   m.o = o;
   m.start = start;
   m.rng.seed(o.seed);
@@ -253,11 +419,21 @@ void ParticleFilterTracker::process(const io::RawlogEvent& event) {
       if (std::isfinite(m.last_odo_t) && o->sample.t - m.last_odo_t > 1.0) m.report.warnings["odometry time jumps over 1 s"]++;
       m.last_odo_t = o->sample.t;
       m.odo_now = o->sample.pose;
+      if (m.rfid) {
+        if (auto e = m.rfid->add_odometry(o->sample.t, o->sample.pose)) m.on_segment(*e, o->sample.pose, o->sample.t);
+        if (m.initialized && !m.pending.empty() && o->sample.t - m.last_update_t > m.fusion.fusion.max_wait_s)
+          m.predict_and_apply(o->sample.t);
+      }
       if (m.initialized && (m.traj.empty() || o->sample.t > m.traj.end_time())) {
         // Between updates the estimate follows the odometry.
         const core::Pose2D since = relative(*m.odo_now, *m.odo_at_update);
         m.traj.push_back({o->sample.t, compose(m.estimate, since)});
       }
+    }
+  } else if (const auto* r = std::get_if<io::RfidEvent>(&event)) {
+    if (m.rfid) {
+      if (!m.rfid->has_mounts() && !r->antennas.empty()) m.rfid->set_mounts(r->antennas);
+      m.rfid->add_reads(r->reads);
     }
   } else if (const auto* s = std::get_if<io::ScanEvent>(&event)) {
     m.update(std::const_pointer_cast<mrpt::obs::CObservation2DRangeScan>(s->scan), s->t);
@@ -274,5 +450,9 @@ void ParticleFilterTracker::process(const io::RawlogEvent& event) {
 const core::Trajectory& ParticleFilterTracker::trajectory() const { return impl_->traj; }
 const TrackerReport& ParticleFilterTracker::report() const { return impl_->report; }
 std::size_t ParticleFilterTracker::particle_count() const { return impl_->pdf.m_particles.size(); }
+const FusionCounts* ParticleFilterTracker::fusion_counts() const { return impl_->rfid ? &impl_->fc : nullptr; }
+const rfid::EstimatorCounts* ParticleFilterTracker::rfid_counts() const {
+  return impl_->rfid ? &impl_->rfid->counts() : nullptr;
+}
 
 }  // namespace relock::tracking

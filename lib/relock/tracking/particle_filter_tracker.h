@@ -3,7 +3,10 @@
 #include <memory>
 #include <optional>
 
+#include "relock/core/tag.h"
 #include "relock/tracking/filter_options.h"
+#include "relock/tracking/fusion_options.h"
+#include "relock/tracking/rfid_tracker.h"
 #include "relock/tracking/tracker.h"
 
 namespace mrpt::maps {
@@ -12,6 +15,25 @@ class COccupancyGridMap2D;
 
 namespace relock::tracking {
 
+/// The RFID side of fused tracking: the site's tags and the antennas (may
+/// be empty when the recording carries them), the segment estimator's
+/// options and how the filter takes its poses.
+struct RfidFusion {
+  core::TagMap tags;
+  core::AntennaMounts mounts;
+  RfidTrackingOptions rfid;
+  FusionOptions fusion;
+};
+
+/// What the fused filter did with the RFID segment poses.
+struct FusionCounts {
+  std::size_t used = 0;            // weighed the particles
+  std::size_t down_weighted = 0;   // of those, beyond the 95 % ellipse of the filter: the heavy tail held them
+  std::size_t rejected_gate = 0;   // beyond the gate: not used
+  std::size_t injected = 0;        // particles put where the tags say (lidar collapse or persistent disagreement)
+  bool seeded_from_rfid = false;   // a global start seeded from the RFID fix
+};
+
 /// Lidar tracking: MRPT's CMonteCarloLocalization2D in a CParticleFilter on
 /// the occupancy grid (KLD sampling, the chosen resampling scheme and motion
 /// model, the grid's likelihood field), with MRPT's CICP scan-to-map pose as
@@ -19,11 +41,21 @@ namespace relock::tracking {
 /// scan, the odometry since the last one as the motion; between scans the
 /// estimate follows the odometry. A collapsing scan fit injects particles
 /// over the free space (AMCL's alpha_slow / alpha_fast).
+///
+/// With `rfid` (fused tracking) the RFID segment estimator runs inside:
+/// each accepted segment pose is carried to the filter's next update by the
+/// odometry, gated against the filter and weighed with a heavy tail
+/// (RobustPoseMeasurementModel); without scans for max_wait_s the filter
+/// predicts alone to take it. A global start seeds from the RFID fix, then
+/// the scans weigh. Lost and found injects around the RFID pose rather than
+/// over the free space, and so do inject_after consecutive rejected RFID
+/// poses. While they agree, the estimator takes its window from the filter.
 class ParticleFilterTracker : public Tracker {
  public:
   /// `start`: the initial pose, or nullopt for a global start.
   ParticleFilterTracker(std::string name, std::shared_ptr<const mrpt::maps::COccupancyGridMap2D> grid,
-                        const FilterOptions& options, std::optional<core::Pose2D> start);
+                        const FilterOptions& options, std::optional<core::Pose2D> start,
+                        std::optional<RfidFusion> rfid = std::nullopt);
   ~ParticleFilterTracker() override;
   std::string name() const override { return name_; }
   void process(const io::RawlogEvent& event) override;
@@ -31,6 +63,9 @@ class ParticleFilterTracker : public Tracker {
   const TrackerReport& report() const override;
   /// Particles now (for tests and pictures).
   std::size_t particle_count() const;
+  /// Fused tracking only (else nullptr): the RFID poses' fate, the estimator's counts.
+  const FusionCounts* fusion_counts() const;
+  const rfid::EstimatorCounts* rfid_counts() const;
 
  private:
   struct Impl;

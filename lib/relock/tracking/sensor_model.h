@@ -35,4 +35,23 @@ class PoseMeasurementModel : public SensorModel {
   Eigen::Matrix3d information_;
 };
 
+/// A pose measurement that one wrong value cannot capture the filter with:
+/// the Gaussian mixed with a floor, log((1 - eps) exp(-d^2 / 2) + eps exp(-gate / 2)),
+/// so that a particle far from it keeps a share of its weight (the RFID
+/// segment pose in fused tracking).
+class RobustPoseMeasurementModel : public SensorModel {
+ public:
+  RobustPoseMeasurementModel(std::string name, PoseMeasurement m, double gate_chi2, double outlier_weight);
+  std::string name() const override { return name_; }
+  void weigh(const std::vector<core::Pose2D>& particles, std::vector<double>& log_w) const override;
+  /// Mahalanobis^2 of a pose against the measurement.
+  double distance2(const core::Pose2D& p) const;
+
+ private:
+  std::string name_;
+  PoseMeasurement m_;
+  Eigen::Matrix3d information_;
+  double log_inlier_, log_floor_;
+};
+
 }  // namespace relock::tracking

@@ -1,0 +1,41 @@
+#include "relock/tracking/fusion_options.h"
+
+#include "relock/core/error.h"
+
+namespace relock::tracking {
+
+void FusionOptions::bind(core::IniSection& s) {
+  s.add("gate_chi2", gate_chi2, "Mahalanobis^2 of an RFID segment pose against the filter; above: rejected")
+      .add("outlier_weight", outlier_weight, "heavy tail: share of the likelihood a far particle keeps")
+      .add("min_std_xy", min_std_xy, "m, floor of a segment pose's position std")
+      .add_degrees("min_std_yaw_deg", min_std_yaw, "floor of a segment pose's heading std")
+      .add("covariance_scale", covariance_scale, "segment covariances are multiplied by this")
+      .add("anchor_on_filter", anchor_on_filter, "the RFID window is taken from the filter while they agree")
+      .add("anchor_max_spread", anchor_max_spread, "m; a wider particle cloud does not anchor the RFID window")
+      .add("inject_after", inject_after, "consecutive rejected segment poses after which particles go there")
+      .add("inject_fraction", inject_fraction, "share of the particles then replaced")
+      .add("inject_max_std_m", inject_max_std, "only RFID poses this sharp (position std, m) count towards injecting")
+      .add("max_wait_s", max_wait_s, "a segment pose waits at most this for a scan, then the filter predicts alone")
+      .add("seed_std_xy", seed_std_xy, "m, spread of the particles around the RFID global fix")
+      .add_degrees("seed_std_yaw_deg", seed_std_yaw, "heading spread around the RFID global fix");
+}
+
+void FusionOptions::validate(const std::string& source) const {
+  const auto positive = [&](const char* key, double v) {
+    if (!(v > 0)) throw Error(source + ": [fusion] " + key + " must be > 0");
+  };
+  positive("gate_chi2", gate_chi2);
+  positive("min_std_xy", min_std_xy);
+  positive("min_std_yaw_deg", min_std_yaw);
+  positive("covariance_scale", covariance_scale);
+  positive("anchor_max_spread", anchor_max_spread);
+  positive("max_wait_s", max_wait_s);
+  positive("inject_max_std_m", inject_max_std);
+  positive("seed_std_xy", seed_std_xy);
+  positive("seed_std_yaw_deg", seed_std_yaw);
+  if (!(outlier_weight > 0 && outlier_weight < 1)) throw Error(source + ": [fusion] outlier_weight must be in (0, 1)");
+  if (!(inject_fraction > 0 && inject_fraction <= 1)) throw Error(source + ": [fusion] inject_fraction must be in (0, 1]");
+  if (inject_after < 1) throw Error(source + ": [fusion] inject_after must be >= 1");
+}
+
+}  // namespace relock::tracking

@@ -1,0 +1,30 @@
+#pragma once
+
+#include <cmath>
+#include <string>
+
+#include "relock/core/ini_section.h"
+
+namespace relock::tracking {
+
+/// [fusion]: how the fused filter takes the RFID segment poses.
+struct FusionOptions {
+  double gate_chi2 = 16.27;        // Mahalanobis^2 of a segment pose against the filter (3 dof, 99.9 %); above: rejected
+  double outlier_weight = 0.05;    // the heavy tail: share of the likelihood kept however far a particle is
+  double min_std_xy = 0.03;        // m, floor of a segment pose's std
+  double min_std_yaw = 1.5 * M_PI / 180;
+  double covariance_scale = 2.0;   // segment covariances are multiplied by this (they are optimistic; docs/BENCHMARKS.md)
+  bool anchor_on_filter = true;    // the estimator takes its window from the filter while the two agree
+  double anchor_max_spread = 0.1;  // m; a wider particle cloud does not anchor it
+  unsigned inject_after = 3;       // consecutive rejected segment poses of good fits: particles injected there
+  double inject_fraction = 0.5;    // share of the particles replaced
+  double inject_max_std = 0.05;    // m; only RFID poses this sharp (position std) count towards injecting
+  double max_wait_s = 0.5;         // a segment pose waits at most this for a scan, then the filter predicts alone
+  double seed_std_xy = 0.15;       // m, particles around the RFID global fix (global start)
+  double seed_std_yaw = 8.0 * M_PI / 180;
+
+  void bind(core::IniSection& s);
+  void validate(const std::string& source) const;
+};
+
+}  // namespace relock::tracking

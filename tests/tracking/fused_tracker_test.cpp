@@ -1,0 +1,100 @@
+// Fused tracking (lidar particle filter + RFID segment poses) on simulated
+// runs with known truth: never worse than the better sensor, and right
+// where the lidar alone is wrong or blind.
+#include <gtest/gtest.h>
+#include <mrpt/maps/COccupancyGridMap2D.h>
+#include <mrpt/obs/CObservation2DRangeScan.h>
+
+#include <random>
+
+#include "relock/eval/trajectory_metrics.h"
+#include "relock/tracking/particle_filter_tracker.h"
+#include "relock/tracking/rfid_tracker.h"
+#include "tracking/recording.h"
+
+namespace relock::tracking {
+namespace {
+
+using test::Recording;
+
+const Recording& bundled(const std::string& name) { return test::bundled_recording(name); }
+
+struct Outcome {
+  double lidar = INFINITY, rfid = INFINITY, fused = INFINITY;  // mean error after 1 m
+  FusionCounts counts;
+};
+
+double after_1m(const Tracker& t, const core::Trajectory& truth) {
+  const auto e = eval::trajectory_errors(t.trajectory(), truth);
+  return e && e->ate_mean_after_1m ? *e->ate_mean_after_1m : INFINITY;
+}
+
+Outcome track(const Recording& r, bool known_start, const std::vector<io::RawlogEvent>* events = nullptr) {
+  std::optional<core::Pose2D> start;
+  if (known_start) start = r.truth.poses().front().pose;
+  FilterOptions fo;
+  ParticleFilterTracker lidar("lidar", r.grid, fo, start);
+  ParticleFilterTracker fused("fused", r.grid, fo, start, RfidFusion{r.tags, r.mounts, {}, {}});
+  RfidTracker rfid(r.tags, r.mounts, {}, start);
+  for (const auto& e : events ? *events : r.events) {
+    lidar.process(e);
+    fused.process(e);
+    rfid.process(e);
+  }
+  return {after_1m(lidar, r.truth), after_1m(rfid, r.truth), after_1m(fused, r.truth), *fused.fusion_counts()};
+}
+
+// lab_desks: both sensors are good (lidar ~1.3 cm, RFID ~1.7 cm); fused must
+// be as good as the better, within the 10 % that the filters' random draws
+// move any of them by.
+TEST(FusedTracker, AsGoodAsTheBetterSensorOnLabDesks) {
+  const Outcome o = track(bundled("lab_desks"), true);
+  EXPECT_LE(o.fused, 1.1 * std::min(o.lidar, o.rfid)) << "lidar " << o.lidar << " rfid " << o.rfid;
+  EXPECT_GT(o.counts.used, 50u);
+}
+
+// lab_o: a square room, the lidar's global start cannot tell its four
+// symmetric poses apart; the tags can.
+TEST(FusedTracker, GlobalStartInASymmetricRoomSeedsFromTheTags) {
+  const Outcome o = track(bundled("lab_o"), false);
+  EXPECT_TRUE(o.counts.seeded_from_rfid);
+  EXPECT_LT(o.fused, 0.03);
+  EXPECT_LT(o.fused, o.rfid);
+  EXPECT_GT(o.lidar, 0.5) << "the lidar alone should have been fooled by the symmetry";
+}
+
+// Every scan of 30 s returns nothing (a blinded lidar): the filter goes on
+// with odometry and the RFID poses (predicting without scans).
+TEST(FusedTracker, BlindLidarFor30sIsBridgedByRfid) {
+  const Recording& r = bundled("lab_desks");
+  auto events = r.events;
+  const double t0 = r.truth.start_time() + 40, t1 = t0 + 30;
+  for (auto& e : events)
+    if (auto* s = std::get_if<io::ScanEvent>(&e); s && s->t > t0 && s->t < t1) {
+      auto blind = std::make_shared<mrpt::obs::CObservation2DRangeScan>(*s->scan);
+      for (std::size_t i = 0; i < blind->getScanSize(); ++i) blind->setScanRangeValidity(i, false);
+      s->scan = blind;
+    }
+  const Outcome o = track(r, true, &events);
+  EXPECT_LT(o.fused, 0.03);
+  EXPECT_LT(o.fused, o.lidar);
+}
+
+// Random phase for 6 s: the RFID poses of that stretch are wrong or
+// rejected, and the fused filter stays with the lidar.
+TEST(FusedTracker, GarbageRfidDoesNotCaptureTheFilter) {
+  const Recording& r = bundled("lab_desks");
+  auto events = r.events;
+  const double t0 = r.truth.start_time() + 50, t1 = t0 + 6;
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> phase(0, 2 * M_PI);
+  for (auto& e : events)
+    if (auto* rf = std::get_if<io::RfidEvent>(&e))
+      for (auto& read : rf->reads)
+        if (read.t > t0 && read.t < t1) read.phase = phase(rng);
+  const Outcome o = track(r, true, &events);
+  EXPECT_LE(o.fused, 1.2 * o.lidar + 0.002) << "rfid " << o.rfid;
+}
+
+}  // namespace
+}  // namespace relock::tracking

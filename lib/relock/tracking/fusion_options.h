@@ -14,9 +14,9 @@ struct FusionOptions {
   double min_std_xy = 0.03;        // m, floor of a segment pose's std
   double min_std_yaw = 1.5 * M_PI / 180;
   double covariance_scale = 2.0;   // segment covariances are multiplied by this (they are optimistic; docs/BENCHMARKS.md)
-  bool anchor_on_filter = true;    // the estimator takes its window from the filter while the two agree
+  bool anchor_on_filter = false;   // the estimator takes its window from the filter while the two agree (the published loop; docs/BENCHMARKS.md)
   double anchor_max_spread = 0.1;  // m; a wider particle cloud does not anchor it
-  unsigned inject_after = 3;       // consecutive rejected segment poses of good fits: particles injected there
+  unsigned inject_after = 2;       // consecutive sharp segment poses beyond the gate: particles injected there
   double inject_fraction = 0.5;    // share of the particles replaced
   double inject_max_std = 0.05;    // m; only RFID poses this sharp (position std) count towards injecting
   double max_wait_s = 0.5;         // a segment pose waits at most this for a scan, then the filter predicts alone

@@ -172,15 +172,23 @@ struct ParticleFilterTracker::Impl {
   void inject_around(const core::Pose2D& z, const Eigen::Matrix3d& cov, double fraction) {
     const Eigen::Matrix3d L = (4.0 * cov).llt().matrixL();
     std::normal_distribution<double> n01(0.0, 1.0);
-    replace_least_likely(fraction, [&] {
-      const Eigen::Vector3d d = L * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
-      return core::Pose2D{z.x + d.x(), z.y + d.y(), core::wrap_to_pi(z.yaw + d.z())};
-    });
+    // The tags are evidence, not a chance: the injected particles hold
+    // `fraction` of the weight, so the next measurements decide between
+    // the two places.
+    replace_least_likely(
+        fraction,
+        [&] {
+          const Eigen::Vector3d d = L * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+          return core::Pose2D{z.x + d.x(), z.y + d.y(), core::wrap_to_pi(z.yaw + d.z())};
+        },
+        fraction);
     ++fc.injected;
   }
 
+  // `share` 0: the new particles weigh as the median one; else together
+  // they hold that share of the total weight.
   template <class Draw>
-  void replace_least_likely(double fraction, Draw draw) {
+  void replace_least_likely(double fraction, Draw draw, double share = 0.0) {
     const std::size_t n = static_cast<std::size_t>(fraction * pdf.m_particles.size());
     if (n == 0) return;
     std::vector<std::size_t> order(pdf.m_particles.size());
@@ -191,7 +199,14 @@ struct ParticleFilterTracker::Impl {
     std::vector<double> w;
     for (const auto& p : pdf.m_particles) w.push_back(p.log_w);
     std::nth_element(w.begin(), w.begin() + w.size() / 2, w.end());
-    const double top = w[w.size() / 2];
+    double top = w[w.size() / 2];
+    if (share > 0 && share < 1) {
+      // log of the kept particles' total weight
+      double mx = -std::numeric_limits<double>::infinity(), sum = 0;
+      for (std::size_t k = n; k < order.size(); ++k) mx = std::max(mx, pdf.m_particles[order[k]].log_w);
+      for (std::size_t k = n; k < order.size(); ++k) sum += std::exp(pdf.m_particles[order[k]].log_w - mx);
+      top = mx + std::log(sum * share / (1 - share) / static_cast<double>(n));
+    }
     for (std::size_t k = 0; k < n; ++k) {
       const core::Pose2D q = draw();
       auto& p = pdf.m_particles[order[k]];

@@ -105,6 +105,16 @@ TEST(Simulator, OdometryNoiseAndSlipsDriftAsModelled) {
   // The robot drives straight, the odometry turns left by 0.5 * 0.2 m / wheel base.
   const double expected = 0.5 * 0.2 / s.odometry.wheel_base;
   EXPECT_NEAR(rec.odometry.back().pose.yaw, expected, 0.05 * expected);
+
+  // Both wheels (a wet patch): no turn, the travel overstated by bias x length.
+  s.odometry.slips = "2.0 1.5 0.2 0.5 1";
+  const SimulationOutput both = simulate(s, test::temp_dir("sim_slip_both"));
+  const io::CsvRecording wet = io::read_recording(both.rawlog);
+  const core::Trajectory gt = io::read_tum(both.ground_truth);
+  EXPECT_NEAR(wet.odometry.back().pose.yaw, 0.0, 1e-6);
+  const auto& o = wet.odometry;
+  const double travelled = std::hypot(o.back().pose.x - o.front().pose.x, o.back().pose.y - o.front().pose.y);
+  EXPECT_NEAR(travelled - gt.path_length(), 0.5 * 0.2, 0.01);
 }
 
 // Circular standard deviation of angles.
@@ -325,7 +335,7 @@ TEST(Scenario, EveryShippedScenarioLoadsAndAnUnknownKeyIsAnError) {
     EXPECT_EQ(s.scenario.name, e.path().stem().string());
     ++n;
   }
-  EXPECT_EQ(n, 4u);
+  EXPECT_EQ(n, 5u);
   const std::string d = test::temp_dir("scenario_bad");
   const std::string p = test::write_text(d + "/s.ini", "[scenario]\nname = x\n[rfid]\nsigma_phse = 0.2\n");
   try {

@@ -63,6 +63,17 @@ TEST(FusedTracker, GlobalStartInASymmetricRoomSeedsFromTheTags) {
   EXPECT_GT(o.lidar, 0.5) << "the lidar alone should have been fooled by the symmetry";
 }
 
+// corridor_long: 30 m without features along its axis and a 2 m wet patch
+// where both wheels spin 30 %: the lidar cannot see the 0.6 m the odometry
+// gains (measured ~0.3 m mean error); the reference tags can (~3.5 cm).
+TEST(FusedTracker, StaysWithTheTagsWhereTheCorridorBlindsTheLidar) {
+  const Outcome o = track(bundled("corridor_long"), true);
+  EXPECT_GT(o.lidar, 0.15) << "the scenario should defeat the lidar alone";
+  EXPECT_LT(o.fused, o.lidar / 3);
+  EXPECT_LE(o.fused, 1.3 * o.rfid) << "rfid " << o.rfid;
+  EXPECT_GT(o.counts.injected, 0u);
+}
+
 // Every scan of 30 s returns nothing (a blinded lidar): the filter goes on
 // with odometry and the RFID poses (predicting without scans).
 TEST(FusedTracker, BlindLidarFor30sIsBridgedByRfid) {

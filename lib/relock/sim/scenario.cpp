@@ -50,7 +50,9 @@ std::vector<core::IniSection> sections_of(Scenario& s) {
       .add("wheel_base", s.odometry.wheel_base, "l_RL, m")
       .add("sigma_left", s.odometry.sigma_left, "m per sample, additive Gaussian noise of d_L")
       .add("sigma_right", s.odometry.sigma_right, "m per sample, additive Gaussian noise of d_R")
-      .add("slips", s.odometry.slips, "'x y length bias; ...': from (x, y) on, for length m, d_R reads (1 + bias) d_R");
+      .add("slips", s.odometry.slips,
+           "'x y length bias [both]; ...': from (x, y) on, for length m, d_R reads (1 + bias) d_R (a cable duct); "
+           "both = 1: both wheels do (a wet patch: the odometry overstates the travel)");
   out.push_back(o);
 
   core::IniSection l("lidar");
@@ -104,7 +106,8 @@ std::vector<core::IniSection> sections_of(Scenario& s) {
 
 }  // namespace
 
-std::vector<std::vector<double>> parse_rows(const std::string& text, std::size_t width) {
+std::vector<std::vector<double>> parse_rows(const std::string& text, std::size_t width, std::size_t max_width) {
+  max_width = std::max(width, max_width);
   std::vector<std::vector<double>> rows;
   std::stringstream all(text);
   std::string row;
@@ -113,9 +116,9 @@ std::vector<std::vector<double>> parse_rows(const std::string& text, std::size_t
     std::vector<double> v;
     for (std::string w; is >> w;) v.push_back(core::parse_double(w));
     if (v.empty()) continue;
-    if (v.size() != width)
+    if (v.size() < width || v.size() > max_width)
       throw std::invalid_argument("'" + row + "' has " + std::to_string(v.size()) + " numbers, expected " +
-                                  std::to_string(width));
+                                  std::to_string(width) + (max_width > width ? " to " + std::to_string(max_width) : ""));
     rows.push_back(v);
   }
   return rows;
@@ -150,9 +153,9 @@ void Scenario::validate(const std::string& src) const {
   const auto non_negative = [&](const char* sk, double v) {
     if (!(v >= 0.0)) bad(sk, "must not be negative (is " + std::to_string(v) + ")");
   };
-  const auto rows = [&](const char* sk, const std::string& text, std::size_t width) {
+  const auto rows = [&](const char* sk, const std::string& text, std::size_t width, std::size_t max_width = 0) {
     try {
-      parse_rows(text, width);
+      parse_rows(text, width, max_width);
     } catch (const std::invalid_argument& e) {
       bad(sk, e.what());
     }
@@ -190,7 +193,7 @@ void Scenario::validate(const std::string& src) const {
   positive("odometry] wheel_base", odometry.wheel_base);
   non_negative("odometry] sigma_left", odometry.sigma_left);
   non_negative("odometry] sigma_right", odometry.sigma_right);
-  rows("odometry] slips", odometry.slips, 4);
+  rows("odometry] slips", odometry.slips, 4, 5);
   if (lidar.enabled) {
     if (lidar.rays < 2) bad("lidar] rays", "must be at least 2");
     if (!(lidar.fov > 0.0 && lidar.fov <= 2 * M_PI + 1e-9)) bad("lidar] fov_deg", "must be in (0, 360]");

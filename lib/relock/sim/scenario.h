@@ -45,7 +45,7 @@ struct OdometrySection {
   double wheel_base = 0.35;    // l_RL, m
   double sigma_left = 0.002;   // m per sample, additive Gaussian
   double sigma_right = 0.002;
-  std::string slips;           // "x y length bias; ...": the right wheel reads (1 + bias) x its travel
+  std::string slips;           // "x y length bias [both]; ...": the right wheel (both wheels when both = 1) reads (1 + bias) x its travel
 };
 
 /// [lidar]
@@ -121,6 +121,7 @@ struct Scenario {
 
 /// Parses "a b c; d e f" into rows of `width` numbers; throws
 /// std::invalid_argument naming the bad row.
-std::vector<std::vector<double>> parse_rows(const std::string& text, std::size_t width);
+/// `max_width` > width: rows of width to max_width numbers (optional trailing columns).
+std::vector<std::vector<double>> parse_rows(const std::string& text, std::size_t width, std::size_t max_width = 0);
 
 }  // namespace relock::sim

@@ -141,11 +141,13 @@ std::vector<core::OdometrySample> simulate_odometry(const Scenario& s, const cor
   std::normal_distribution<double> nl(0.0, o.sigma_left), nr(0.0, o.sigma_right);
   struct Slip {
     double x, y, length, bias;
+    bool both;
     bool inside = false;
   };
   std::vector<Slip> slips;
-  for (const auto& r : parse_rows(o.slips, 4)) slips.push_back({r[0], r[1], r[2], r[3]});
+  for (const auto& r : parse_rows(o.slips, 4, 5)) slips.push_back({r[0], r[1], r[2], r[3], r.size() > 4 && r[4] != 0});
   double slip_left = 0.0, slip_bias = 0.0;
+  bool slip_both = false;
 
   std::vector<core::OdometrySample> odo;
   const double t0 = truth.start_time(), t1 = truth.end_time();
@@ -169,11 +171,13 @@ std::vector<core::OdometrySample> simulate_odometry(const Scenario& s, const cor
         if (inside && !sl.inside) {
           slip_left = sl.length;
           slip_bias = sl.bias;
+          slip_both = sl.both;
         }
         sl.inside = inside;
       }
       if (slip_left > 0) {
         d_right *= 1.0 + slip_bias;
+        if (slip_both) d_left *= 1.0 + slip_bias;
         slip_left -= std::abs(ds);
       }
       smp.d_left = d_left + (o.sigma_left > 0 ? nl(rng) : 0.0);

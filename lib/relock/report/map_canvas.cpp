@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <opencv2/imgproc.hpp>
 
 #include "relock/core/error.h"
@@ -89,12 +90,43 @@ void MapCanvas::arrow(const core::Pose2D& p, double len, Color color) {
 }
 
 void MapCanvas::legend(const std::vector<std::pair<std::string, Color>>& lines) {
-  int y = impl_->margin_top + 22;
-  for (const auto& [text, color] : lines) {
-    cv::rectangle(impl_->img, cv::Point(8, y - 10), cv::Point(22, y + 2), Impl::bgr(color), cv::FILLED);
-    cv::putText(impl_->img, text, cv::Point(28, y), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-    y += 20;
+  // A band below the map, so that the legend never hides what it explains:
+  // entries in rows across the width, then a scale bar.
+  auto& img = impl_->img;
+  const int W = img.cols, row_h = 22, pad = 10;
+  std::vector<int> widths;
+  for (const auto& l : lines) {
+    int base = 0;
+    widths.push_back(cv::getTextSize(l.first, cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &base).width + 40);
   }
+  int rows = 1, x = pad;
+  for (int w : widths) {
+    if (x + w > W - pad && x > pad) ++rows, x = pad;
+    x += w;
+  }
+  const int band = pad + rows * row_h + row_h + pad;  // entries, then the scale bar
+  const int top = img.rows;
+  cv::copyMakeBorder(img, img, 0, band, 0, 0, cv::BORDER_CONSTANT, cv::Scalar(255, 255, 255));
+  x = pad;
+  int y = top + pad + 14;
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    if (x + widths[i] > W - pad && x > pad) x = pad, y += row_h;
+    cv::rectangle(img, cv::Point(x, y - 10), cv::Point(x + 14, y + 2), Impl::bgr(lines[i].second), cv::FILLED);
+    cv::putText(img, lines[i].first, cv::Point(x + 20, y), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    x += widths[i];
+  }
+  // Scale bar: the round length (1, 2, 5 x 10^k m) nearest a fifth of the width.
+  const double target = 0.2 * W / impl_->scale;
+  double len = std::pow(10.0, std::floor(std::log10(target)));
+  for (double m : {2.0, 5.0, 10.0})
+    if (len * m <= target) len = std::pow(10.0, std::floor(std::log10(target))) * m;
+  const int bar = static_cast<int>(std::lround(len * impl_->scale));
+  y += row_h;
+  cv::rectangle(img, cv::Point(pad, y - 6), cv::Point(pad + bar, y), cv::Scalar(0, 0, 0), cv::FILLED);
+  std::ostringstream label;
+  label << len << " m";
+  cv::putText(img, label.str(), cv::Point(pad + bar + 8, y), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
 }
 
 void MapCanvas::title(const std::string& text) {

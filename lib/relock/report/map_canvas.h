@@ -33,7 +33,8 @@ class MapCanvas {
   /// A beam as a translucent sector from (x, y) along `yaw`.
   void beam(double x, double y, double yaw, double width, double range, Color color);
   void arrow(const core::Pose2D& p, double length_m, Color color);
-  /// Legend lines in the top-left corner, each with its colour.
+  /// Legend entries in a band added below the map, each with its colour,
+  /// and a scale bar. Call it last: it grows the picture.
   void legend(const std::vector<std::pair<std::string, Color>>& lines);
   void title(const std::string& text);
   /// Writes the picture as PNG, completely or not at all.

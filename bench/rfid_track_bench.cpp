@@ -3,9 +3,10 @@
 // error, the global fix's error after 1 m of travel, and timings.
 //
 //   relock_rfid_track_bench SCENARIO.ini [--seeds N] [--set Section.key=value ...]
-//                           [--known-start] [--run Section.key=value ...]
+//                           [--known-start] [--with-lidar] [--run Section.key=value ...]
 // --set changes the scenario (simulation), --run the tracker's options
-// ([segment], [window], [global_start]).
+// ([segment], [window], [global_start], [fusion]). --with-lidar also runs
+// the lidar-only and the fused particle filters on the scenario's map.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -20,11 +21,13 @@
 #include "relock/eval/statistics.h"
 #include "relock/eval/trajectory_metrics.h"
 #include "relock/io/antennas_ini.h"
+#include "relock/io/map_loader.h"
 #include "relock/io/rawlog_reader.h"
 #include "relock/io/tags_csv.h"
 #include "relock/io/tum.h"
 #include "relock/sim/simulator.h"
 #include "relock/tracking/odometry_tracker.h"
+#include "relock/tracking/particle_filter_tracker.h"
 #include "relock/tracking/rfid_tracker.h"
 
 using namespace relock;
@@ -53,7 +56,7 @@ int run(int argc, char** argv) {
   }
   std::string scenario_path = argv[1];
   unsigned seeds = 10;
-  bool known_start = false;
+  bool known_start = false, with_lidar = false;
   std::vector<std::string> sets, runs;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -61,26 +64,30 @@ int run(int argc, char** argv) {
     else if (a == "--set" && i + 1 < argc) sets.push_back(argv[++i]);
     else if (a == "--run" && i + 1 < argc) runs.push_back(argv[++i]);
     else if (a == "--known-start") known_start = true;
+    else if (a == "--with-lidar") with_lidar = true;
     else {
       std::fprintf(stderr, "error: unknown argument '%s'\n", a.c_str());
       return 2;
     }
   }
   tracking::RfidTrackingOptions o;
+  tracking::FusionOptions fusion;
   {
     const std::string ini = (fs::temp_directory_path() / "relock_rfid_bench_run.ini").string();
     std::FILE* f = std::fopen(ini.c_str(), "w");
     std::fclose(f);
-    std::vector<core::IniSection> sec{core::IniSection("segment"), core::IniSection("window"), core::IniSection("global_start")};
+    std::vector<core::IniSection> sec{core::IniSection("segment"), core::IniSection("window"), core::IniSection("global_start"),
+                                      core::IniSection("fusion")};
     o.segment.bind(sec[0]);
     o.window.bind(sec[1]);
     o.global.bind(sec[2]);
+    fusion.bind(sec[3]);
     core::load_ini_file(ini, runs, sec);
   }
   std::printf("scenario %s, %u seeds, %s start\n", scenario_path.c_str(), seeds, known_start ? "known" : "global");
   std::printf("%5s %9s %9s %9s %9s %9s %8s %8s %9s %7s %7s\n", "seed", "odo_m", "rfid_m", "rfid_yaw", "err_at_1m", "fix_at_m",
               "accept", "reject", "seg_ms", "glob_s", "x_rt");
-  std::vector<double> odo_err, rfid_err, rfid_yaw, fix_err, seg_ms, glob_s, rt;
+  std::vector<double> odo_err, rfid_err, rfid_yaw, fix_err, seg_ms, glob_s, rt, lidar_err, fused_err;
   std::size_t fixes_ok = 0, fixes = 0, wrong = 0;
   const std::string dir = (fs::temp_directory_path() / "relock_rfid_bench").string();
   for (unsigned seed = 1; seed <= seeds; ++seed) {
@@ -95,11 +102,28 @@ int run(int argc, char** argv) {
     if (known_start) start = truth.poses().front().pose;
     tracking::RfidTracker rfid(tags, mounts, o, start);
     tracking::OdometryTracker odo(truth.poses().front().pose);
+    std::unique_ptr<tracking::ParticleFilterTracker> lidar, fused;
+    if (with_lidar) {
+      const auto grid = io::load_occupancy_grid(out.gridmap).grid;
+      lidar = std::make_unique<tracking::ParticleFilterTracker>("lidar", grid, tracking::FilterOptions{}, start);
+      fused = std::make_unique<tracking::ParticleFilterTracker>("fused", grid, tracking::FilterOptions{}, start,
+                                                                tracking::RfidFusion{tags, mounts, o, fusion});
+    }
     io::RawlogReader r(out.rawlog);
     io::RawlogEvent e;
     while (r.next(e)) {
       odo.process(e);
       rfid.process(e);
+      if (lidar) lidar->process(e), fused->process(e);
+    }
+    if (lidar) {
+      const auto el = eval::trajectory_errors(lidar->trajectory(), truth), ef = eval::trajectory_errors(fused->trajectory(), truth);
+      const double l = el && el->ate_mean_after_1m ? *el->ate_mean_after_1m : NAN, f = ef && ef->ate_mean_after_1m ? *ef->ate_mean_after_1m : NAN;
+      std::printf("        lidar %.4f fused %.4f (fused / better of lidar and rfid: %.2f)\n", l, f,
+                  f / std::min(l, eval::trajectory_errors(rfid.trajectory(), truth) && eval::trajectory_errors(rfid.trajectory(), truth)->ate_mean_after_1m
+                                      ? *eval::trajectory_errors(rfid.trajectory(), truth)->ate_mean_after_1m : INFINITY));
+      lidar_err.push_back(l);
+      fused_err.push_back(f);
     }
     const auto eo = eval::trajectory_errors(odo.trajectory(), truth);
     const auto er = eval::trajectory_errors(rfid.trajectory(), truth);
@@ -151,6 +175,9 @@ int run(int argc, char** argv) {
   std::printf("error < 0.3 m after 1 m of travel: %zu of %u seeds (%zu wrong, %u without a fix by then)\n", fixes_ok, seeds, wrong,
               seeds - static_cast<unsigned>(fixes));
   std::printf("rfid / odometry mean error after 1 m: %.3f\n", mean(rfid_err) / mean(odo_err));
+  if (with_lidar)
+    std::printf("mean after 1 m: lidar %.4f  rfid %.4f  fused %.4f   fused / lidar %.2f, fused / rfid %.2f\n", mean(lidar_err),
+                mean(rfid_err), mean(fused_err), mean(fused_err) / mean(lidar_err), mean(fused_err) / mean(rfid_err));
   return 0;
 }
 

@@ -23,6 +23,8 @@ void GlobalStartOptions::bind(core::IniSection& s) {
       .add("coarse_evaluations", coarse_evaluations, "NLopt evaluations of each hypothesis' first, short fit")
       .add("max_fits", max_fits, "the most likely hypotheses then fitted to convergence")
       .add("fit_spacing_m", fit_spacing_m, "hypothesis fits use one read per this much travel of each piece")
+      .add("relocal_radius_m", relocal_radius_m, "once lost: hypotheses within this of the dead-reckoned pose")
+      .add_degrees("relocal_yaw_deg", relocal_yaw, "and headings within this of its heading")
       .add("distinct_m", distinct_m, "solutions closer than this are one")
       .add_degrees("distinct_yaw_deg", distinct_yaw, "and closer in heading than this");
 }
@@ -38,6 +40,8 @@ void GlobalStartOptions::validate(const std::string& source) const {
   positive("range_softness_m", range_softness_m);
   positive("bin_m", bin_m);
   positive("distinct_m", distinct_m);
+  positive("relocal_radius_m", relocal_radius_m);
+  positive("relocal_yaw_deg", relocal_yaw);
   positive("distinct_yaw_deg", distinct_yaw);
   if (max_travel_m < initial_travel_m)
     throw Error(source + ": [global_start] max_travel_m must be >= initial_travel_m");
@@ -153,15 +157,36 @@ GlobalStartResult solve_global_start(const GlobalStartProblem& pb, const GlobalS
   };
   const double mount_yaw = pb.mounts.empty() ? 0.0 : pb.mounts[main].yaw;
   std::vector<Solution> coarse;
-  for (double y = y0 + 0.5 * o.grid_m; y < y1; y += o.grid_m)
-    for (double x = x0 + 0.5 * o.grid_m; x < x1; x += o.grid_m) {
-      if (!plausible(x, y)) continue;
-      const double yaw0 = std::atan2(centroid.y() - y, centroid.x() - x) - mount_yaw;
-      for (unsigned h = 0; h < H; ++h) {
-        ++out.hypotheses;
-        if (auto s = solve({x, y, core::wrap_to_pi(yaw0 + 2.0 * M_PI * h / H)}, o.coarse_evaluations)) coarse.push_back(*s);
+  if (pb.prior) {
+    // Relocalizing: a finer grid around the dead-reckoned pose, headings near its own.
+    const double step = 0.5 * o.grid_m, R = o.relocal_radius_m;
+    for (double dy = -R; dy <= R + 1e-9; dy += step)
+      for (double dx = -R; dx <= R + 1e-9; dx += step) {
+        if (std::hypot(dx, dy) > R + 1e-9) continue;
+        for (int k = -1; k <= 1; ++k) {
+          ++out.hypotheses;
+          const core::Pose2D start{pb.prior->x + dx, pb.prior->y + dy, core::wrap_to_pi(pb.prior->yaw + k * o.relocal_yaw)};
+          if (auto s = solve(start, o.coarse_evaluations)) coarse.push_back(*s);
+        }
       }
-    }
+    // Solutions that slid out of the window are not relocalizations.
+    coarse.erase(std::remove_if(coarse.begin(), coarse.end(),
+                                [&](const Solution& s) {
+                                  return std::hypot(s.fit.pose.x - pb.prior->x, s.fit.pose.y - pb.prior->y) > R + o.grid_m ||
+                                         std::abs(core::wrap_to_pi(s.fit.pose.yaw - pb.prior->yaw)) > 2 * o.relocal_yaw;
+                                }),
+                 coarse.end());
+  } else {
+    for (double y = y0 + 0.5 * o.grid_m; y < y1; y += o.grid_m)
+      for (double x = x0 + 0.5 * o.grid_m; x < x1; x += o.grid_m) {
+        if (!plausible(x, y)) continue;
+        const double yaw0 = std::atan2(centroid.y() - y, centroid.x() - x) - mount_yaw;
+        for (unsigned h = 0; h < H; ++h) {
+          ++out.hypotheses;
+          if (auto s = solve({x, y, core::wrap_to_pi(yaw0 + 2.0 * M_PI * h / H)}, o.coarse_evaluations)) coarse.push_back(*s);
+        }
+      }
+  }
   const auto by_score = [](const Solution& a, const Solution& b) { return a.score > b.score; };
   const std::size_t n_fine = std::min<std::size_t>(o.max_fits, coarse.size());
   std::partial_sort(coarse.begin(), coarse.begin() + static_cast<long>(n_fine), coarse.end(), by_score);

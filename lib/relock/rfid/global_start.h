@@ -29,6 +29,8 @@ struct GlobalStartOptions {
   int coarse_evaluations = 100;   // NLopt evaluations of each hypothesis' first, short fit
   unsigned max_fits = 8;          // the most likely then fitted to convergence
   double fit_spacing_m = 0.0;     // > 0: hypothesis fits use one read per this much travel of each piece (large sites)
+  double relocal_radius_m = 1.5;  // once lost: hypotheses within this of the dead-reckoned pose
+  double relocal_yaw = 30.0 * M_PI / 180;  // and headings within this of its heading
   double distinct_m = 0.3;        // solutions closer than this (and distinct_yaw) are one
   double distinct_yaw = 30.0 * M_PI / 180;
 
@@ -54,6 +56,9 @@ struct GlobalStartProblem {
   std::vector<std::size_t> read_references; // indices of those read in this stretch
   core::AntennaMounts mounts;               // bins' antenna index = index here
   std::vector<std::size_t> reads_per_antenna;
+  // Once lost, the dead-reckoned anchor pose: the search stays around it
+  // (relocal_radius_m, relocal_yaw), where symmetric sites are not ambiguous.
+  std::optional<core::Pose2D> prior;
 };
 
 struct GlobalStartResult {

@@ -364,6 +364,7 @@ bool SegmentPoseEstimator::doubt() {
   // the global start takes over on the latest path.
   if (++doubts_ < so_.lost_after) return false;
   tracking_ = false;
+  relocalizing_ = true;
   search_start_ = window_start(newest(), go_.max_travel_m);
   last_attempt_travel_ = -1e300;
   retry_m_ = go_.retry_m;
@@ -482,6 +483,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global() {
   const core::Pose2D anchor = at(newest()).world;
 
   GlobalStartProblem pb;
+  if (relocalizing_) pb.prior = anchor;  // dead-reckoned since the estimate was lost
   pb.reads = st.reads;
   pb.n_pieces = st.n_pieces;
   pb.piece_travel = st.travel;
@@ -542,6 +544,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global() {
   }
   move_rigidly(first, newest(), anchor, g.fix.pose);
   tracking_ = true;
+  relocalizing_ = false;
   segment_start_ = newest();
   cov_ = g.fix.covariance;
   start_anchors(first);

@@ -315,12 +315,13 @@ void draw_map(const Trackers& trackers, const Inputs& in, const fs::path& dir) {
   canvas.save_png((dir / "images" / "map_trajectories.png").string());
 }
 
-// The median time of one segment fit (global starts apart), ms.
+// The median time of one segment fit (global starts, and segments with no
+// reads to fit, apart), ms.
 std::optional<double> per_segment_fit_ms(const Trackers& trackers) {
   if (!trackers.rfid) return std::nullopt;
   std::vector<double> ms;
   for (const auto& e : trackers.rfid->estimates())
-    if (!e.global) ms.push_back(1e3 * e.seconds);
+    if (!e.global && e.n_reads > 0) ms.push_back(1e3 * e.seconds);
   if (ms.empty()) return std::nullopt;
   return eval::percentile(ms, 0.5);
 }

@@ -335,7 +335,7 @@ TEST(Scenario, EveryShippedScenarioLoadsAndAnUnknownKeyIsAnError) {
     EXPECT_EQ(s.scenario.name, e.path().stem().string());
     ++n;
   }
-  EXPECT_EQ(n, 5u);
+  EXPECT_EQ(n, 6u);
   const std::string d = test::temp_dir("scenario_bad");
   const std::string p = test::write_text(d + "/s.ini", "[scenario]\nname = x\n[rfid]\nsigma_phse = 0.2\n");
   try {

@@ -74,6 +74,15 @@ TEST(FusedTracker, StaysWithTheTagsWhereTheCorridorBlindsTheLidar) {
   EXPECT_GT(o.counts.injected, 0u);
 }
 
+// warehouse_symmetric: identical aisles and a 5 m lidar, unknown start; the
+// lidar alone takes the hall's mirror image (measured: 10.5 m mean error).
+TEST(FusedTracker, IdenticalAislesAreToldApartByTheTags) {
+  const Outcome o = track(bundled("warehouse_symmetric"), false);
+  EXPECT_TRUE(o.counts.seeded_from_rfid);
+  EXPECT_LT(o.fused, 0.05);
+  EXPECT_GT(o.lidar, 1.0) << "the lidar alone should have taken the wrong aisle or end";
+}
+
 // Every scan of 30 s returns nothing (a blinded lidar): the filter goes on
 // with odometry and the RFID poses (predicting without scans).
 TEST(FusedTracker, BlindLidarFor30sIsBridgedByRfid) {

@@ -117,9 +117,10 @@ void MapCanvas::legend(const std::vector<std::pair<std::string, Color>>& lines) 
   }
   // Scale bar: the round length (1, 2, 5 x 10^k m) nearest a fifth of the width.
   const double target = 0.2 * W / impl_->scale;
-  double len = std::pow(10.0, std::floor(std::log10(target)));
-  for (double m : {2.0, 5.0, 10.0})
-    if (len * m <= target) len = std::pow(10.0, std::floor(std::log10(target))) * m;
+  const double base = std::pow(10.0, std::floor(std::log10(target)));
+  double len = base;
+  for (double m : {2.0, 5.0})
+    if (base * m <= target) len = base * m;
   const int bar = static_cast<int>(std::lround(len * impl_->scale));
   y += row_h;
   cv::rectangle(img, cv::Point(pad, y - 6), cv::Point(pad + bar, y), cv::Scalar(0, 0, 0), cv::FILLED);

@@ -62,7 +62,7 @@ double detection_log_likelihood(const GlobalStartProblem& pb, const core::Pose2D
     for (std::size_t a = 0; a < pb.mounts.size(); ++a) {
       const auto& m = pb.mounts[a];
       const core::Pose2D ant = core::compose(robot, {m.x, m.y, m.yaw});
-      const double half = m.beam_width / 2;
+      const double half = std::max(m.beam_width / 2, 1e-3);
       for (std::size_t r = 0; r < pb.references.size(); ++r) {
         const Eigen::Vector3d& t = pb.references[r];
         const double dx = t.x() - ant.x, dy = t.y() - ant.y, dz = t.z() - m.z;
@@ -139,7 +139,9 @@ GlobalStartResult solve_global_start(const GlobalStartProblem& pb, const GlobalS
     const std::vector<double> e = pose_residuals(thin, pb.n_pieces, f.pose);
     for (std::size_t i = 0; i < e.size(); ++i)
       phase_ll -= 0.5 * weight_scale * (pb.piece_weight.empty() ? 1.0 : pb.piece_weight[thin[i].piece]) * e[i] * e[i];
-    return Solution{f, detection_log_likelihood(pb, f.pose, o) + phase_ll};
+    const double score = detection_log_likelihood(pb, f.pose, o) + phase_ll;
+    if (!std::isfinite(score)) return std::nullopt;
+    return Solution{f, score};
   };
   // Each read tag bounds where the anchor can be: within read range of
   // the tag at the read (generously: the range is soft), plus the path
@@ -188,11 +190,25 @@ GlobalStartResult solve_global_start(const GlobalStartProblem& pb, const GlobalS
       }
   }
   const auto by_score = [](const Solution& a, const Solution& b) { return a.score > b.score; };
-  const std::size_t n_fine = std::min<std::size_t>(o.max_fits, coarse.size());
-  std::partial_sort(coarse.begin(), coarse.begin() + static_cast<long>(n_fine), coarse.end(), by_score);
+  const auto same = [&](const core::Pose2D& a, const core::Pose2D& b) {
+    return std::hypot(a.x - b.x, a.y - b.y) < o.distinct_m && std::abs(core::wrap_to_pi(a.yaw - b.yaw)) < o.distinct_yaw;
+  };
+  const auto in_window = [&](const core::Pose2D& p) {
+    return !pb.prior || (std::hypot(p.x - pb.prior->x, p.y - pb.prior->y) <= o.relocal_radius_m + o.grid_m &&
+                         std::abs(core::wrap_to_pi(p.yaw - pb.prior->yaw)) <= 2 * o.relocal_yaw);
+  };
+  // Many hypotheses converge to one basin: the fine fits go to the best of
+  // each distinct solution, so that the runner-up is a real alternative.
+  std::sort(coarse.begin(), coarse.end(), by_score);
+  std::vector<Solution> candidates;
+  for (const auto& c : coarse) {
+    if (candidates.size() >= o.max_fits) break;
+    if (std::none_of(candidates.begin(), candidates.end(), [&](const Solution& k) { return same(k.fit.pose, c.fit.pose); }))
+      candidates.push_back(c);
+  }
   std::vector<Solution> sols;
-  for (std::size_t k = 0; k < n_fine; ++k)
-    if (auto s = solve(coarse[k].fit.pose, fit_options.max_evaluations)) sols.push_back(*s);
+  for (const auto& c : candidates)
+    if (auto s = solve(c.fit.pose, fit_options.max_evaluations); s && in_window(s->fit.pose)) sols.push_back(*s);
   out.solutions = sols.size();
   if (sols.empty()) {
     out.reason = "no hypothesis fits the phases";
@@ -203,15 +219,11 @@ GlobalStartResult solve_global_start(const GlobalStartProblem& pb, const GlobalS
   out.fix = fit_pose(pb.reads, pb.n_pieces, best.fit.pose, fit_options, pb.piece_travel);
   out.score = best.score;
   out.margin = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 1; i < sols.size(); ++i) {
-    const auto& s = sols[i].fit.pose;
-    const bool same = std::hypot(s.x - best.fit.pose.x, s.y - best.fit.pose.y) < o.distinct_m &&
-                      std::abs(core::wrap_to_pi(s.yaw - best.fit.pose.yaw)) < o.distinct_yaw;
-    if (!same) {
+  for (std::size_t i = 1; i < sols.size(); ++i)
+    if (!same(sols[i].fit.pose, best.fit.pose)) {
       out.margin = best.score - sols[i].score;
       break;
     }
-  }
   out.found = out.margin >= o.min_margin && out.fix.rms <= max_residual;
   if (!out.found) out.reason = "margin over the runner-up too low";
   return out;

@@ -52,7 +52,8 @@ void SegmentOptions::validate(const std::string& source) const {
   positive("initial_std_yaw_deg", initial_std_yaw);
   positive("min_phase_std_rad", fit.min_phase_std);
   positive("read_correlation_m", fit.read_correlation_m);
-  if (odometry_std_xy < 0 || odometry_std_yaw < 0) throw Error(source + ": [segment] odometry_std_* must be >= 0");
+  positive("odometry_std_xy", odometry_std_xy);
+  positive("odometry_std_yaw_deg", odometry_std_yaw);
   if (min_piece_reads < 2) throw Error(source + ": [segment] min_piece_reads must be >= 2");
   if (min_tags < 1) throw Error(source + ": [segment] min_tags must be >= 1");
   if (lost_after < 1) throw Error(source + ": [segment] lost_after must be >= 1");
@@ -160,7 +161,9 @@ SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std
     links[{r.reference, r.antenna, r.freq}].push_back(i);
   }
   std::vector<char> tag_seen(references_.size(), 0);
-  for (const auto& [key, idx] : links) {
+  for (auto& [key, idx] : links) {
+    // RFID batches may overlap in time: a link's reads in time order.
+    std::stable_sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return reads_[a].t < reads_[b].t; });
     // Antenna positions at the reads, from the current pose estimates.
     std::vector<Eigen::Vector2d> pos(idx.size());
     for (std::size_t k = 0; k < idx.size(); ++k) {
@@ -365,6 +368,7 @@ bool SegmentPoseEstimator::doubt() {
   if (++doubts_ < so_.lost_after) return false;
   tracking_ = false;
   relocalizing_ = true;
+  relocal_failures_ = 0;
   search_start_ = window_start(newest(), go_.max_travel_m);
   last_attempt_travel_ = -1e300;
   retry_m_ = go_.retry_m;
@@ -424,7 +428,13 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
     pb.odometry_information[j] = Eigen::Vector3d(1 / vxy, 1 / vxy, 1 / vyaw).asDiagonal();
   }
   pb.prior = prior_pose_;
-  pb.prior_information = prior_cov_.inverse();
+  {
+    // The prior's information, safe for a rank-deficient covariance (a
+    // filter's cloud handed over by reanchor).
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (prior_cov_ + prior_cov_.transpose()));
+    const Eigen::Vector3d ev = eig.eigenvalues().cwiseMax(1e-8);
+    pb.prior_information = eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  }
   // Each read hangs off the anchor that ends its segment, by the odometry.
   std::vector<int> piece_reads(st.n_pieces, 0);
   for (std::size_t i = 0; i < st.reads.size(); ++i) {
@@ -542,7 +552,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global() {
     ++counts_.rejected[est.reason];
     return est;
   }
-  move_rigidly(first, newest(), anchor, g.fix.pose);
+  move_rigidly(base_, newest(), anchor, g.fix.pose);
   tracking_ = true;
   relocalizing_ = false;
   segment_start_ = newest();
@@ -558,7 +568,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global() {
 
 void SegmentPoseEstimator::trim() {
   std::size_t keep = tracking_ ? window_start(segment_start_, wo_.length_m) : window_start(newest(), go_.max_travel_m);
-  if (tracking_ && !anchors_.empty()) keep = std::min(keep, anchors_.front());
+  if (tracking_ && wo_.refit == "joint" && !anchors_.empty()) keep = std::min(keep, anchors_.front());
   if (!tracking_) search_start_ = std::max(search_start_, keep);
   const std::size_t from = keep > base_ ? keep - 1 : base_;  // one more: reads interpolate from it
   while (base_ < from) {
@@ -600,6 +610,9 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::add_odometry(double t, cons
       // A failed attempt costs every hypothesis: back off (bad data, a
       // stretch without tags) up to the longest path an attempt uses.
       retry_m_ = out && out->accepted ? go_.retry_m : std::min(2.0 * retry_m_, go_.max_travel_m);
+      // Not found near the dead-reckoned pose (a wrong earlier fix, a
+      // kidnap): after three tries the search is global again.
+      if (out && !out->accepted && relocalizing_ && ++relocal_failures_ >= 3) relocalizing_ = false;
     }
   } else if (travel - at(segment_start_).travel >= so_.length_m) {
     out = fit_segment();

@@ -178,6 +178,7 @@ class SegmentPoseEstimator {
   std::vector<core::RfidRead> pending_;
   bool tracking_ = false;
   bool relocalizing_ = false;  // lost after tracking: the next fixes search around the dead-reckoned pose
+  unsigned relocal_failures_ = 0;
   std::size_t search_start_ = 0, segment_start_ = 0;
   double last_attempt_travel_ = -1e300;
   double retry_m_ = 0.0;  // travel before the next attempt: retry_m, doubled after each failure

@@ -317,6 +317,8 @@ struct ParticleFilterTracker::Impl {
       return;
     }
     pending.push_back({e.measurement(), odometry});
+    // A filter that never updates (no valid scan yet) must not hoard them.
+    if (pending.size() > 64) pending.erase(pending.begin());
   }
 
   // The waiting RFID poses, carried by the odometry to the filter's last

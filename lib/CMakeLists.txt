@@ -28,6 +28,7 @@ add_library(relock STATIC
   relock/io/tag_results_csv.cpp
   relock/io/tags_csv.cpp
   relock/io/tum.cpp
+  relock/correction/drift_correction.cpp
   relock/eval/relations.cpp
   relock/eval/statistics.cpp
   relock/eval/trajectory_metrics.cpp

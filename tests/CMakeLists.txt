@@ -17,6 +17,7 @@ add_executable(relock_tests
   rfid/corridor_bench_test.cpp
   lidar/icp_slam_test.cpp
   lidar/likelihood_grid_test.cpp
+  correction/drift_correction_test.cpp
   eval/relations_test.cpp
   eval/trajectory_metrics_test.cpp
   tracking/trackers_test.cpp

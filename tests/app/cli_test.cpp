@@ -167,6 +167,7 @@ TEST(Cli, RunWritesEveryOutputAndTracksLabDesks) {
   std::ifstream js(d + "/out/summary.json");
   const std::string summary((std::istreambuf_iterator<char>(js)), {});
   EXPECT_NE(summary.find("\"rfid_poses\""), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"leave_one_out\""), std::string::npos) << summary;
   EXPECT_NE(summary.find("\"rejected_by_reason\""), std::string::npos) << summary;
   EXPECT_EQ(summary.find("\"per_segment_fit_ms\": null"), std::string::npos) << summary;
   EXPECT_NE(summary.find("\"per_scan_ms\""), std::string::npos);

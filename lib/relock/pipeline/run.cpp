@@ -12,6 +12,7 @@
 
 #include "relock/core/error.h"
 #include "relock/core/files.h"
+#include "relock/correction/drift_correction.h"
 #include "relock/eval/statistics.h"
 #include "relock/eval/trajectory_metrics.h"
 #include "relock/io/antennas_ini.h"
@@ -252,31 +253,71 @@ Json localize_tags(const RunOptions& o, const Trackers& trackers, const Inputs& 
     if (tr->trajectory().size() < 2) continue;
     const auto results = rfid::locate_tags(rec.reads, tr->trajectory(), mounts, *in.tags, to);
     // The summary's errors are those of the table, so the two always agree.
-    const auto rows = rfid::result_rows(results);
+    auto rows = rfid::result_rows(results);
+    const auto corr = correction::correct_drift(results, tr->trajectory(), o.correction);
+    const auto corrected_error = [&](const std::map<std::string, Eigen::Vector3d>& c, const rfid::TagResult& r) {
+      const auto it = c.find(r.tag.epc);
+      return it == c.end() ? std::optional<double>() : rfid::position_error(r.tag, it->second);
+    };
+    if (corr)
+      for (std::size_t i = 0; i < rows.size(); ++i)
+        if (results[i].tag.role == core::TagRole::kTarget)
+          rows[i].error_corrected =
+              corrected_error(o.correction.method == "mean" ? corr->mean_corrected : corr->local_corrected, results[i]);
     io::write_tag_results((dir / ("tags_" + tr->name() + ".csv")).string(), rows);
-    std::vector<double> err;
+    // Target errors of the located targets: raw, and after each correction.
+    std::vector<double> err, err_mean, err_local;
     std::size_t targets = 0, located = 0;
     double secs = 0;
     for (const auto& r : results) secs += r.seconds;
-    for (const auto& row : rows) {
-      if (row.role != "target") continue;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      if (rows[i].role != "target") continue;
       ++targets;
-      if (row.status != "located") continue;
+      if (rows[i].status != "located") continue;
       ++located;
-      if (row.error) err.push_back(*row.error);
+      if (rows[i].error) err.push_back(*rows[i].error);
+      if (!corr) continue;
+      if (const auto e = corrected_error(corr->mean_corrected, results[i])) err_mean.push_back(*e);
+      if (const auto e = corrected_error(corr->local_corrected, results[i])) err_local.push_back(*e);
     }
     if (!results.empty()) per_tag_ms = 1e3 * secs / results.size();
-    double mean = 0;
-    for (double v : err) mean += v;
-    const bool any = !err.empty();
+    const auto stats = [](const std::vector<double>& v, Json& j) {
+      double mean = 0;
+      for (double x : v) mean += x;
+      const bool any = !v.empty();
+      j["mean_error_m"] = number(any ? std::optional<double>(mean / v.size()) : std::nullopt);
+      j["median_error_m"] = number(any ? std::optional<double>(eval::percentile(v, 0.5)) : std::nullopt);
+      j["p95_error_m"] = number(any ? std::optional<double>(eval::percentile(v, 0.95)) : std::nullopt);
+    };
     Json j;
     j["method"] = o.tags.method;
     j["n_targets"] = targets;
     j["n_located"] = located;
-    j["mean_error_m"] = number(any ? std::optional<double>(mean / err.size()) : std::nullopt);
-    j["median_error_m"] = number(any ? std::optional<double>(eval::percentile(err, 0.5)) : std::nullopt);
-    j["p95_error_m"] = number(any ? std::optional<double>(eval::percentile(err, 0.95)) : std::nullopt);
-    j["corrected"] = nullptr;
+    stats(err, j);
+    if (corr) {
+      Json c, by_mean, by_local;
+      c["method"] = o.correction.method;
+      stats(o.correction.method == "mean" ? err_mean : err_local, c);
+      stats(err_mean, by_mean);
+      stats(err_local, by_local);
+      c["n_references"] = corr->references.size();
+      c["mean_reference_error_m"] = {corr->mean_error.x(), corr->mean_error.y(), corr->mean_error.z()};
+      c["mean"] = by_mean;
+      c["local"] = by_local;
+      if (corr->leave_one_out) {
+        Json loo;
+        loo["n"] = corr->leave_one_out->n;
+        loo["raw_m"] = corr->leave_one_out->raw_m;
+        loo["mean_m"] = corr->leave_one_out->mean_m;
+        loo["local_m"] = corr->leave_one_out->local_m;
+        c["leave_one_out"] = loo;
+      } else {
+        c["leave_one_out"] = nullptr;
+      }
+      j["corrected"] = c;
+    } else {
+      j["corrected"] = nullptr;
+    }
     tags_json[tr->name()] = j;
   }
   return tags_json;

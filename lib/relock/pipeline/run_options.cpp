@@ -25,7 +25,8 @@ std::vector<core::IniSection> sections_of(RunOptions& o) {
   std::vector<core::IniSection> s{core::IniSection("input"),   core::IniSection("trackers"),
                                   core::IniSection("filter"),  core::IniSection("segment"),
                                   core::IniSection("window"),  core::IniSection("global_start"),
-                                  core::IniSection("fusion"),  core::IniSection("tags")};
+                                  core::IniSection("fusion"),  core::IniSection("tags"),
+                                  core::IniSection("correction")};
   o.input.bind(s[0]);
   o.trackers.bind(s[1]);
   o.filter.bind(s[2]);
@@ -34,6 +35,7 @@ std::vector<core::IniSection> sections_of(RunOptions& o) {
   o.rfid.global.bind(s[5]);
   o.fusion.bind(s[6]);
   o.tags.bind(s[7]);
+  o.correction.bind(s[8]);
   return s;
 }
 
@@ -110,6 +112,7 @@ void RunOptions::validate(const std::string& source) const {
   rfid.global.validate(source);
   fusion.validate(source);
   tags.validate(source);
+  correction.validate(source);
 }
 
 RunOptions RunOptions::load(const std::string& path, const std::vector<std::string>& overrides) {

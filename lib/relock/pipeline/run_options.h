@@ -5,6 +5,7 @@
 
 #include "relock/core/ini_section.h"
 #include "relock/core/pose.h"
+#include "relock/correction/drift_correction.h"
 #include "relock/tracking/filter_options.h"
 #include "relock/tracking/fusion_options.h"
 #include "relock/tracking/rfid_tracker.h"
@@ -50,6 +51,7 @@ struct RunOptions {
   tracking::RfidTrackingOptions rfid;  // [segment], [window], [global_start]
   tracking::FusionOptions fusion;      // [fusion]
   TagOptions tags;
+  correction::CorrectionOptions correction;  // [correction]
 
   /// Loads `path`, applying `overrides` ("Section.key=value") on top, resolves
   /// relative paths against the file's folder and validates everything: one

@@ -56,6 +56,12 @@ std::vector<TagResult> locate_tags(const std::vector<core::RfidRead>& reads, con
   return out;
 }
 
+std::optional<double> position_error(const core::Tag& tag, const Eigen::Vector3d& p) {
+  if (!tag.has_xy()) return std::nullopt;
+  const double dx = p.x() - *tag.x, dy = p.y() - *tag.y, dz = tag.z ? p.z() - *tag.z : 0.0;
+  return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
 std::vector<io::TagResultRow> result_rows(const std::vector<TagResult>& results) {
   std::vector<io::TagResultRow> rows;
   for (const auto& r : results) {
@@ -73,11 +79,7 @@ std::vector<io::TagResultRow> result_rows(const std::vector<TagResult>& results)
       row.y_est = r.estimate.position.y();
       row.z_est = r.estimate.position.z();
       row.residual = r.estimate.residual_rms;
-      if (r.tag.has_xy()) {
-        const double dx = *row.x_est - *r.tag.x, dy = *row.y_est - *r.tag.y;
-        const double dz = r.tag.z ? *row.z_est - *r.tag.z : 0.0;
-        row.error = std::sqrt(dx * dx + dy * dy + dz * dz);
-      }
+      row.error = position_error(r.tag, r.estimate.position);
     }
     rows.push_back(std::move(row));
   }

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,10 @@ std::vector<TagResult> locate_tags(const std::vector<core::RfidRead>& reads, con
                                    const core::AntennaMounts& mounts, const core::TagMap& tags,
                                    const TagLocalizationOptions& options,
                                    const std::function<void(std::size_t, std::size_t)>& progress = {});
+
+/// The distance from `estimate` to the tag's true position, in 3D when its
+/// height is known, else in the plane; nullopt without a true x, y.
+std::optional<double> position_error(const core::Tag& tag, const Eigen::Vector3d& estimate);
 
 /// The rows of docs/FORMATS.md's tag table, with errors where the truth is known.
 std::vector<io::TagResultRow> result_rows(const std::vector<TagResult>& results);

@@ -1,0 +1,110 @@
+#include "relock/correction/drift_correction.h"
+
+#include <cmath>
+#include <limits>
+
+#include "relock/core/error.h"
+
+namespace relock::correction {
+
+void CorrectionOptions::bind(core::IniSection& s) {
+  s.add("method", method, "mean | local: which correction error_corrected_m reports")
+      .add("radius_m", radius_m, "local: weight by the distance between target and reference estimates")
+      .add("path_scale_m", path_scale_m, "local: and by their distance along the path")
+      .add("prior_weight", prior_weight, "local: weight of the mean error, where no reference is near");
+}
+
+void CorrectionOptions::validate(const std::string& source) const {
+  if (method != "mean" && method != "local")
+    throw Error(source + ": [correction] method: '" + method + "' is not mean or local");
+  if (!(radius_m > 0)) throw Error(source + ": [correction] radius_m must be > 0");
+  if (!(path_scale_m > 0)) throw Error(source + ": [correction] path_scale_m must be > 0");
+  if (!(prior_weight > 0)) throw Error(source + ": [correction] prior_weight must be > 0");
+}
+
+double path_position(const core::Trajectory& trajectory, const Eigen::Vector2d& p) {
+  const auto& poses = trajectory.poses();
+  double s = 0.0, best = std::numeric_limits<double>::infinity(), best_s = 0.0;
+  for (std::size_t i = 0; i + 1 < poses.size(); ++i) {
+    const Eigen::Vector2d a(poses[i].pose.x, poses[i].pose.y), b(poses[i + 1].pose.x, poses[i + 1].pose.y);
+    const Eigen::Vector2d ab = b - a;
+    const double len = ab.norm();
+    const double f = len > 1e-12 ? std::clamp((p - a).dot(ab) / (len * len), 0.0, 1.0) : 0.0;
+    const double d = (a + f * ab - p).norm();
+    if (d < best) best = d, best_s = s + f * len;
+    s += len;
+  }
+  return best_s;
+}
+
+namespace {
+
+// The local correction at an estimate from the references (`skip`: one left out).
+Eigen::Vector3d local_correction(const std::vector<ReferenceError>& refs, const Eigen::Vector3d& mean,
+                                 const Eigen::Vector3d& at, double path_s, const CorrectionOptions& o, int skip) {
+  Eigen::Vector3d sum = o.prior_weight * mean;
+  double w_sum = o.prior_weight;
+  for (std::size_t k = 0; k < refs.size(); ++k) {
+    if (static_cast<int>(k) == skip) continue;
+    const double d = (refs[k].estimated - at).head<2>().norm(), ds = refs[k].path_s - path_s;
+    const double w = std::exp(-0.5 * (d * d / (o.radius_m * o.radius_m) + ds * ds / (o.path_scale_m * o.path_scale_m)));
+    sum += w * refs[k].error();
+    w_sum += w;
+  }
+  return sum / w_sum;
+}
+
+Eigen::Vector3d mean_error(const std::vector<ReferenceError>& refs, int skip) {
+  Eigen::Vector3d m = Eigen::Vector3d::Zero();
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < refs.size(); ++k)
+    if (static_cast<int>(k) != skip) m += refs[k].error(), ++n;
+  return n ? Eigen::Vector3d(m / static_cast<double>(n)) : m;
+}
+
+}  // namespace
+
+std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>& results,
+                                              const core::Trajectory& trajectory, const CorrectionOptions& o) {
+  CorrectionResult out;
+  for (const auto& r : results) {
+    if (r.tag.role != core::TagRole::kReference || r.estimate.status != rfid::TagStatus::kLocated) continue;
+    ReferenceError e;
+    e.epc = r.tag.epc;
+    e.surveyed = {*r.tag.x, *r.tag.y, r.tag.z.value_or(r.estimate.position.z())};
+    e.estimated = r.estimate.position;
+    // A height the fit assumed is no error of the trajectory's.
+    if (!r.estimate.height_estimated) e.estimated.z() = e.surveyed.z();
+    e.path_s = path_position(trajectory, e.estimated.head<2>());
+    out.references.push_back(e);
+  }
+  if (out.references.empty()) return std::nullopt;
+  out.mean_error = mean_error(out.references, -1);
+  for (const auto& r : results) {
+    if (r.estimate.status == rfid::TagStatus::kNotLocated) continue;
+    const Eigen::Vector3d p = r.estimate.position;
+    const double s = path_position(trajectory, p.head<2>());
+    Eigen::Vector3d mean = out.mean_error, local = local_correction(out.references, out.mean_error, p, s, o, -1);
+    if (!r.estimate.height_estimated) mean.z() = local.z() = 0.0;  // an assumed height stays as assumed
+    out.mean_corrected[r.tag.epc] = p - mean;
+    out.local_corrected[r.tag.epc] = p - local;
+  }
+  if (out.references.size() >= 2) {
+    LeaveOneOut loo;
+    for (std::size_t k = 0; k < out.references.size(); ++k) {
+      const auto& ref = out.references[k];
+      const int skip = static_cast<int>(k);
+      const Eigen::Vector3d m = mean_error(out.references, skip);
+      const Eigen::Vector3d l = local_correction(out.references, m, ref.estimated, ref.path_s, o, skip);
+      loo.raw_m += ref.error().norm();
+      loo.mean_m += (ref.estimated - m - ref.surveyed).norm();
+      loo.local_m += (ref.estimated - l - ref.surveyed).norm();
+      ++loo.n;
+    }
+    loo.raw_m /= loo.n, loo.mean_m /= loo.n, loo.local_m /= loo.n;
+    out.leave_one_out = loo;
+  }
+  return out;
+}
+
+}  // namespace relock::correction

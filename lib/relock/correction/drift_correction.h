@@ -1,0 +1,62 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "relock/core/ini_section.h"
+#include "relock/core/trajectory.h"
+#include "relock/rfid/tag_localization.h"
+
+namespace relock::correction {
+
+/// [correction]: reference-tag drift correction of the target estimates.
+struct CorrectionOptions {
+  std::string method = "local";  // mean | local: the one error_corrected_m reports
+  double radius_m = 2.0;         // local: weight exp(-d^2 / 2 r^2) by distance between estimates
+  double path_scale_m = 3.0;     // local: and exp(-ds^2 / 2 s^2) by distance along the path
+  double prior_weight = 0.05;    // local: the mean error's weight, where no reference is near
+  void bind(core::IniSection& s);
+  void validate(const std::string& source) const;
+};
+
+/// One located reference tag: where it was surveyed, where the trajectory
+/// put it, and where along the path the robot passed it.
+struct ReferenceError {
+  std::string epc;
+  Eigen::Vector3d surveyed = Eigen::Vector3d::Zero();
+  Eigen::Vector3d estimated = Eigen::Vector3d::Zero();
+  double path_s = 0.0;  // arclength of the trajectory's closest approach, m
+  Eigen::Vector3d error() const { return estimated - surveyed; }
+};
+
+/// Leave-one-out over the references: each one corrected by the others and
+/// compared with its survey; the measure of the correction on data without
+/// target ground truth.
+struct LeaveOneOut {
+  std::size_t n = 0;
+  double raw_m = 0.0, mean_m = 0.0, local_m = 0.0;  // mean error of the held-out references
+};
+
+struct CorrectionResult {
+  std::vector<ReferenceError> references;
+  Eigen::Vector3d mean_error = Eigen::Vector3d::Zero();
+  std::map<std::string, Eigen::Vector3d> mean_corrected, local_corrected;  // per located tag (targets and references)
+  std::optional<LeaveOneOut> leave_one_out;  // needs at least 2 references
+};
+
+/// Trajectory error is local, not global: the published correction
+/// subtracts the mean reference error from every target ("Phase ReLock",
+/// IV-D); the local one subtracts the errors of the references near the
+/// target in space and along the path, weighted by both distances and
+/// shrunk towards the mean where none is near. Only located (reliable)
+/// references count; nullopt when there is none.
+std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>& results,
+                                              const core::Trajectory& trajectory, const CorrectionOptions& options);
+
+/// Arclength of the trajectory's point closest (in the plane) to `p`.
+double path_position(const core::Trajectory& trajectory, const Eigen::Vector2d& p);
+
+}  // namespace relock::correction

@@ -1,0 +1,98 @@
+// Reference-tag drift correction on synthetic estimates with a known error.
+#include "relock/correction/drift_correction.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+
+namespace relock::correction {
+namespace {
+
+// A straight 10 m path along x; references every 2 m at y = 1, targets
+// halfway between them; every estimate = truth + error(x).
+struct Field {
+  core::Trajectory path;
+  std::vector<rfid::TagResult> results;
+};
+
+Field field(const std::function<Eigen::Vector3d(double x)>& error) {
+  Field f;
+  for (int i = 0; i <= 100; ++i) f.path.push_back({0.1 * i, {0.1 * i, 0.0, 0.0}});
+  const auto add = [&](const std::string& epc, double x, core::TagRole role) {
+    rfid::TagResult r;
+    r.tag.epc = epc;
+    r.tag.x = x, r.tag.y = 1.0, r.tag.z = 0.8;
+    r.tag.role = role;
+    r.estimate.status = rfid::TagStatus::kLocated;
+    r.estimate.height_estimated = true;
+    r.estimate.position = Eigen::Vector3d(x, 1.0, 0.8) + error(x);
+    f.results.push_back(r);
+  };
+  for (int k = 0; k <= 5; ++k) add("R" + std::to_string(k), 2.0 * k, core::TagRole::kReference);
+  for (int k = 0; k < 5; ++k) add("T" + std::to_string(k), 2.0 * k + 1.0, core::TagRole::kTarget);
+  return f;
+}
+
+double mean_target_error(const Field& f, const std::map<std::string, Eigen::Vector3d>& corrected) {
+  double sum = 0;
+  int n = 0;
+  for (const auto& r : f.results)
+    if (r.tag.role == core::TagRole::kTarget) sum += *rfid::position_error(r.tag, corrected.at(r.tag.epc)), ++n;
+  return sum / n;
+}
+
+TEST(DriftCorrection, AConstantOffsetIsRemovedByBoth) {
+  const Field f = field([](double) { return Eigen::Vector3d(0.10, -0.05, 0.0); });
+  const auto c = correct_drift(f.results, f.path, CorrectionOptions{});
+  ASSERT_TRUE(c);
+  EXPECT_EQ(c->references.size(), 6u);
+  EXPECT_NEAR(c->mean_error.x(), 0.10, 1e-12);
+  EXPECT_LT(mean_target_error(f, c->mean_corrected), 1e-9);
+  EXPECT_LT(mean_target_error(f, c->local_corrected), 1e-9);
+  ASSERT_TRUE(c->leave_one_out);
+  EXPECT_NEAR(c->leave_one_out->raw_m, std::hypot(0.10, 0.05), 1e-12);
+  EXPECT_LT(c->leave_one_out->local_m, 1e-9);
+}
+
+TEST(DriftCorrection, ADriftAlongThePathIsRemovedLocallyNotByTheMean) {
+  // 2 cm of x error per metre travelled: the mean leaves up to 10 cm.
+  const Field f = field([](double x) { return Eigen::Vector3d(0.02 * x, 0.0, 0.0); });
+  CorrectionOptions o;
+  o.radius_m = 1.5;
+  o.path_scale_m = 1.5;
+  const auto c = correct_drift(f.results, f.path, o);
+  ASSERT_TRUE(c);
+  const double raw = mean_target_error(f, [&] {
+    std::map<std::string, Eigen::Vector3d> m;
+    for (const auto& r : f.results) m[r.tag.epc] = r.estimate.position;
+    return m;
+  }());
+  const double mean = mean_target_error(f, c->mean_corrected), local = mean_target_error(f, c->local_corrected);
+  EXPECT_NEAR(raw, 0.10, 1e-9);   // targets at 1, 3, 5, 7, 9 m
+  EXPECT_NEAR(mean, 0.048, 1e-9); // |0.02 x - 0.10|
+  EXPECT_LT(local, 0.25 * mean);
+  // The leave-one-out on the references tells the same without target truth.
+  ASSERT_TRUE(c->leave_one_out);
+  EXPECT_LT(c->leave_one_out->local_m, c->leave_one_out->mean_m);
+  EXPECT_LT(c->leave_one_out->mean_m, c->leave_one_out->raw_m + 1e-12);
+}
+
+TEST(DriftCorrection, NoLocatedReferenceNoCorrection) {
+  Field f = field([](double) { return Eigen::Vector3d(0.1, 0, 0); });
+  for (auto& r : f.results)
+    if (r.tag.role == core::TagRole::kReference) r.estimate.status = rfid::TagStatus::kUnreliable;
+  EXPECT_FALSE(correct_drift(f.results, f.path, CorrectionOptions{}));
+}
+
+TEST(DriftCorrection, PathPositionIsTheArclengthOfTheClosestApproach) {
+  core::Trajectory l;
+  l.push_back({0, {0, 0, 0}});
+  l.push_back({1, {2, 0, 0}});
+  l.push_back({2, {2, 3, 0}});
+  EXPECT_NEAR(path_position(l, {1.0, 0.5}), 1.0, 1e-12);
+  EXPECT_NEAR(path_position(l, {2.5, 2.0}), 4.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace relock::correction

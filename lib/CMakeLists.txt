@@ -37,6 +37,7 @@ add_library(relock STATIC
   relock/lidar/likelihood_grid.cpp
   relock/pipeline/run.cpp
   relock/pipeline/run_options.cpp
+  relock/report/line_plot.cpp
   relock/report/map_canvas.cpp
   relock/rfid/fingerprint.cpp
   relock/rfid/global_start.cpp

@@ -18,6 +18,7 @@ add_executable(relock_tests
   lidar/icp_slam_test.cpp
   lidar/likelihood_grid_test.cpp
   correction/drift_correction_test.cpp
+  report/line_plot_test.cpp
   eval/relations_test.cpp
   eval/trajectory_metrics_test.cpp
   tracking/trackers_test.cpp

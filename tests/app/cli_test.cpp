@@ -162,6 +162,7 @@ TEST(Cli, RunWritesEveryOutputAndTracksLabDesks) {
   for (const char* f : {"summary.json", "metrics.csv", "config.ini", "report.md", "trajectories/odometry.tum",
                         "trajectories/lidar.tum", "trajectories/rfid.tum", "trajectories/ground_truth.tum",
                         "trajectories/fused.tum", "tags_lidar.csv", "tags_rfid.csv", "tags_fused.csv",
+                        "images/error_vs_distance.png", "images/tags_fused.png",
                         "images/map_trajectories.png"})
     EXPECT_TRUE(relock::test::exists(d + "/out/" + f)) << f;
   std::ifstream js(d + "/out/summary.json");

@@ -8,6 +8,18 @@
 
 namespace relock::eval {
 
+std::vector<std::pair<double, double>> error_along_path(const core::Trajectory& est, const core::Trajectory& truth) {
+  std::vector<std::pair<double, double>> out;
+  double travelled = 0;
+  const core::TimedPose2D* prev = nullptr;
+  for (const auto& g : truth.poses()) {
+    if (prev) travelled += std::hypot(g.pose.x - prev->pose.x, g.pose.y - prev->pose.y);
+    prev = &g;
+    if (const auto p = est.interpolate(g.t)) out.emplace_back(travelled, std::hypot(p->x - g.pose.x, p->y - g.pose.y));
+  }
+  return out;
+}
+
 std::optional<TrajectoryErrors> trajectory_errors(const core::Trajectory& est, const core::Trajectory& truth) {
   if (est.empty() || truth.size() < 2) return std::nullopt;
   std::vector<double> e, e_after;

@@ -1,6 +1,8 @@
 #pragma once
 
 #include <optional>
+#include <utility>
+#include <vector>
 
 #include "relock/core/trajectory.h"
 
@@ -17,6 +19,10 @@ struct TrajectoryErrors {
   double coverage = 0;  // share of the ground truth's duration with an estimate
   std::size_t samples = 0;
 };
+
+/// Position error at every ground-truth pose the estimate covers, against
+/// the distance travelled along the truth until then: (travel m, error m).
+std::vector<std::pair<double, double>> error_along_path(const core::Trajectory& estimate, const core::Trajectory& truth);
 
 /// nullopt when the estimate covers no ground-truth time.
 std::optional<TrajectoryErrors> trajectory_errors(const core::Trajectory& estimate, const core::Trajectory& truth);

@@ -21,6 +21,7 @@
 #include "relock/io/rawlog_reader.h"
 #include "relock/io/tags_csv.h"
 #include "relock/io/tum.h"
+#include "relock/report/line_plot.h"
 #include "relock/report/map_canvas.h"
 #include "relock/rfid/tag_localization.h"
 #include "relock/tracking/odometry_tracker.h"
@@ -237,6 +238,43 @@ Scores score_trackers(const Trackers& trackers, const Inputs& in, const fs::path
   return s;
 }
 
+report::Color tracker_color(const std::string& name) {
+  if (name == "odometry") return {120, 120, 120};
+  if (name == "lidar") return {20, 90, 220};
+  if (name == "rfid") return {230, 120, 0};
+  return {150, 30, 170};  // fused
+}
+
+// One trajectory's tags on the map: true positions, estimates with an
+// error line from the truth, and the corrected estimates.
+void draw_tags(const std::shared_ptr<mrpt::maps::COccupancyGridMap2D>& grid, const tracking::Tracker& tr,
+               const std::vector<rfid::TagResult>& results, const std::optional<correction::CorrectionResult>& corr,
+               const std::string& method, const fs::path& file) {
+  if (!grid) return;
+  report::MapCanvas canvas(*grid);
+  canvas.title("relock run: tags from the " + tr.name() + " trajectory, before and after " + method + " correction");
+  canvas.path(tr.trajectory(), tracker_color(tr.name()), 1);
+  const report::Color ref{200, 30, 30}, target{30, 150, 60}, est{20, 20, 20}, corrected{230, 120, 0}, err{220, 0, 0};
+  const auto& fixed = corr ? (method == "mean" ? corr->mean_corrected : corr->local_corrected)
+                           : std::map<std::string, Eigen::Vector3d>{};
+  for (const auto& r : results) {
+    if (r.tag.has_xy()) canvas.marker(*r.tag.x, *r.tag.y, r.tag.role == core::TagRole::kReference ? ref : target,
+                                      r.tag.role == core::TagRole::kReference);
+    if (r.estimate.status == rfid::TagStatus::kNotLocated || r.tag.role != core::TagRole::kTarget) continue;
+    const Eigen::Vector3d& p = r.estimate.position;
+    if (r.tag.has_xy()) canvas.line(*r.tag.x, *r.tag.y, p.x(), p.y(), err);
+    canvas.disc(p.x(), p.y(), 0.02, est);
+    if (const auto it = fixed.find(r.tag.epc); it != fixed.end()) canvas.disc(it->second.x(), it->second.y(), 0.02, corrected);
+  }
+  canvas.legend({{tr.name() + " trajectory", tracker_color(tr.name())},
+                 {"reference tag", ref},
+                 {"target tag (true)", target},
+                 {"target estimate", est},
+                 {"after " + method + " correction", corrected},
+                 {"error (true to estimate)", err}});
+  canvas.save_png(file.string());
+}
+
 // Tags localized from each trajectory: tags_<tracker>.csv and the summary's "tags".
 Json localize_tags(const RunOptions& o, const Trackers& trackers, const Inputs& in, const Recording& rec,
                    const core::AntennaMounts& mounts, const fs::path& dir, double& per_tag_ms,
@@ -265,6 +303,7 @@ Json localize_tags(const RunOptions& o, const Trackers& trackers, const Inputs& 
           rows[i].error_corrected =
               corrected_error(o.correction.method == "mean" ? corr->mean_corrected : corr->local_corrected, results[i]);
     io::write_tag_results((dir / ("tags_" + tr->name() + ".csv")).string(), rows);
+    draw_tags(in.grid, *tr, results, corr, o.correction.method, dir / "images" / ("tags_" + tr->name() + ".png"));
     // Target errors of the located targets: raw, and after each correction.
     std::vector<double> err, err_mean, err_local;
     std::size_t targets = 0, located = 0;
@@ -323,13 +362,6 @@ Json localize_tags(const RunOptions& o, const Trackers& trackers, const Inputs& 
   return tags_json;
 }
 
-report::Color tracker_color(const std::string& name) {
-  if (name == "odometry") return {120, 120, 120};
-  if (name == "lidar") return {20, 90, 220};
-  if (name == "rfid") return {230, 120, 0};
-  return {150, 30, 170};  // fused
-}
-
 void draw_map(const Trackers& trackers, const Inputs& in, const fs::path& dir) {
   if (!in.grid) return;
   report::MapCanvas canvas(*in.grid);
@@ -354,6 +386,34 @@ void draw_map(const Trackers& trackers, const Inputs& in, const fs::path& dir) {
   }
   canvas.legend(legend);
   canvas.save_png((dir / "images" / "map_trajectories.png").string());
+}
+
+// Position error against travelled distance, one line per tracker.
+void draw_error_plot(const Trackers& trackers, const Inputs& in, const fs::path& dir) {
+  if (!in.truth) return;
+  std::vector<report::Series> series;
+  std::vector<double> p95;
+  double worst = 0;
+  for (const char* name : kTrackerOrder) {
+    const tracking::Tracker* tr = trackers.find(name);
+    if (!tr || tr->trajectory().empty()) continue;
+    report::Series s{name, tracker_color(name), eval::error_along_path(tr->trajectory(), *in.truth)};
+    if (s.points.empty()) continue;
+    std::vector<double> e;
+    for (const auto& pt : s.points) e.push_back(pt.second), worst = std::max(worst, pt.second);
+    p95.push_back(eval::percentile(e, 0.95));
+    series.push_back(std::move(s));
+  }
+  if (series.empty()) return;
+  // A tracker gone astray must not flatten the others: clip at twice the
+  // median tracker's p95 (at least 10 cm), and say so.
+  const double clip = std::max(0.1, 2.0 * eval::percentile(p95, 0.5));
+  const bool clipped = worst > clip;
+  std::ostringstream t;
+  t << "relock run: position error against travelled distance";
+  if (clipped) t << " (clipped at " << std::setprecision(2) << clip << " m)";
+  report::write_line_plot((dir / "images" / "error_vs_distance.png").string(), t.str(), "travelled distance (m)",
+                          "position error (m)", series, clipped ? clip : 0.0);
 }
 
 // The median time of one segment fit (global starts, and segments with no
@@ -394,6 +454,7 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   const double tags_s = seconds_since(t_tags);
   const auto t_report = Clock::now();
   draw_map(trackers, in, tmp);
+  draw_error_plot(trackers, in, tmp);
   const double report_s = seconds_since(t_report);
 
   const tracking::Tracker* lidar = trackers.find("lidar");
@@ -420,7 +481,11 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   o.save((tmp / "config.ini").string());
   write_file_atomically((tmp / "report.md").string(), [&](std::ostream& out) {
     out << "# relock run\n\nRecording: `" << o.input.rawlog << "`\n\n## Trajectory errors\n\n```\n" << scores.metrics_csv
-        << "```\n\n![trajectories](images/map_trajectories.png)\n\nFigures: `summary.json`; effective configuration: `config.ini`.\n";
+        << "```\n\n![trajectories](images/map_trajectories.png)\n\n![error against distance](images/error_vs_distance.png)\n\n";
+    for (const auto& tr : trackers.all)
+      if (fs::exists(tmp / "images" / ("tags_" + tr->name() + ".png")))
+        out << "![tags from the " << tr->name() << " trajectory](images/tags_" << tr->name() << ".png)\n\n";
+    out << "Figures: `summary.json`; effective configuration: `config.ini`.\n";
   });
   fs::remove_all(final_dir);
   fs::rename(tmp, final_dir);

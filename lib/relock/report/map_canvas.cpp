@@ -14,11 +14,11 @@ namespace relock::report {
 
 struct MapCanvas::Impl {
   cv::Mat img;
+  cv::Mat area;  // the map's part of img: what is drawn on the map is clipped to it
   double x0 = 0, y1 = 0, scale = 1;
   int margin_top = 0;
   cv::Point px(double x, double y) const {
-    return {static_cast<int>(std::lround((x - x0) * scale)),
-            margin_top + static_cast<int>(std::lround((y1 - y) * scale))};
+    return {static_cast<int>(std::lround((x - x0) * scale)), static_cast<int>(std::lround((y1 - y) * scale))};
   }
   static cv::Scalar bgr(Color c) { return {double(c.b), double(c.g), double(c.r)}; }
 };
@@ -44,7 +44,8 @@ MapCanvas::MapCanvas(const mrpt::maps::COccupancyGridMap2D& grid, double pixels_
   cv::Mat scaled;
   cv::resize(cells, scaled, cv::Size(W, H), 0, 0, cv::INTER_NEAREST);
   m.img = cv::Mat(H + m.margin_top, W, CV_8UC3, cv::Scalar(255, 255, 255));
-  cv::cvtColor(scaled, m.img(cv::Rect(0, m.margin_top, W, H)), cv::COLOR_GRAY2BGR);
+  m.area = m.img(cv::Rect(0, m.margin_top, W, H));
+  cv::cvtColor(scaled, m.area, cv::COLOR_GRAY2BGR);
 }
 
 MapCanvas::~MapCanvas() = default;
@@ -56,20 +57,20 @@ void MapCanvas::path(const core::Trajectory& traj, Color color, int thickness) {
     if (pts.empty() || q != pts.back()) pts.push_back(q);
   }
   if (pts.size() > 1)
-    cv::polylines(impl_->img, pts, false, Impl::bgr(color), thickness, cv::LINE_AA);
+    cv::polylines(impl_->area, pts, false, Impl::bgr(color), thickness, cv::LINE_AA);
 }
 
 void MapCanvas::disc(double x, double y, double r, Color color, bool filled) {
-  cv::circle(impl_->img, impl_->px(x, y), std::max(1, static_cast<int>(r * impl_->scale)), Impl::bgr(color),
+  cv::circle(impl_->area, impl_->px(x, y), std::max(1, static_cast<int>(r * impl_->scale)), Impl::bgr(color),
              filled ? cv::FILLED : 1, cv::LINE_AA);
 }
 
 void MapCanvas::marker(double x, double y, Color color, bool square) {
   const cv::Point c = impl_->px(x, y);
   if (square)
-    cv::rectangle(impl_->img, c - cv::Point(4, 4), c + cv::Point(4, 4), Impl::bgr(color), cv::FILLED);
+    cv::rectangle(impl_->area, c - cv::Point(4, 4), c + cv::Point(4, 4), Impl::bgr(color), cv::FILLED);
   else
-    cv::circle(impl_->img, c, 4, Impl::bgr(color), 2, cv::LINE_AA);
+    cv::circle(impl_->area, c, 4, Impl::bgr(color), 2, cv::LINE_AA);
 }
 
 void MapCanvas::beam(double x, double y, double yaw, double width, double range, Color color) {
@@ -78,15 +79,19 @@ void MapCanvas::beam(double x, double y, double yaw, double width, double range,
     const double a = yaw - width / 2 + width * i / 24;
     poly.push_back(impl_->px(x + range * std::cos(a), y + range * std::sin(a)));
   }
-  cv::Mat overlay = impl_->img.clone();
+  cv::Mat overlay = impl_->area.clone();
   cv::fillConvexPoly(overlay, poly, Impl::bgr(color), cv::LINE_AA);
-  cv::addWeighted(overlay, 0.25, impl_->img, 0.75, 0, impl_->img);
-  cv::polylines(impl_->img, poly, true, Impl::bgr(color), 1, cv::LINE_AA);
+  cv::addWeighted(overlay, 0.25, impl_->area, 0.75, 0, impl_->area);
+  cv::polylines(impl_->area, poly, true, Impl::bgr(color), 1, cv::LINE_AA);
 }
 
 void MapCanvas::arrow(const core::Pose2D& p, double len, Color color) {
-  cv::arrowedLine(impl_->img, impl_->px(p.x, p.y), impl_->px(p.x + len * std::cos(p.yaw), p.y + len * std::sin(p.yaw)),
+  cv::arrowedLine(impl_->area, impl_->px(p.x, p.y), impl_->px(p.x + len * std::cos(p.yaw), p.y + len * std::sin(p.yaw)),
                   Impl::bgr(color), 2, cv::LINE_AA, 0, 0.3);
+}
+
+void MapCanvas::line(double x0, double y0, double x1, double y1, Color color, int thickness) {
+  cv::line(impl_->area, impl_->px(x0, y0), impl_->px(x1, y1), Impl::bgr(color), thickness, cv::LINE_AA);
 }
 
 void MapCanvas::legend(const std::vector<std::pair<std::string, Color>>& lines) {
@@ -107,6 +112,7 @@ void MapCanvas::legend(const std::vector<std::pair<std::string, Color>>& lines) 
   const int band = pad + rows * row_h + row_h + pad;  // entries, then the scale bar
   const int top = img.rows;
   cv::copyMakeBorder(img, img, 0, band, 0, 0, cv::BORDER_CONSTANT, cv::Scalar(255, 255, 255));
+  impl_->area = img(cv::Rect(0, impl_->margin_top, W, top - impl_->margin_top));
   x = pad;
   int y = top + pad + 14;
   for (std::size_t i = 0; i < lines.size(); ++i) {

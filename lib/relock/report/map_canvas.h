@@ -33,6 +33,8 @@ class MapCanvas {
   /// A beam as a translucent sector from (x, y) along `yaw`.
   void beam(double x, double y, double yaw, double width, double range, Color color);
   void arrow(const core::Pose2D& p, double length_m, Color color);
+  /// A thin line between two world points (an error line).
+  void line(double x0, double y0, double x1, double y1, Color color, int thickness = 1);
   /// Legend entries in a band added below the map, each with its colour,
   /// and a scale bar. Call it last: it grows the picture.
   void legend(const std::vector<std::pair<std::string, Color>>& lines);

@@ -481,7 +481,38 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   o.save((tmp / "config.ini").string());
   write_file_atomically((tmp / "report.md").string(), [&](std::ostream& out) {
     out << "# relock run\n\nRecording: `" << o.input.rawlog << "`\n\n## Trajectory errors\n\n```\n" << scores.metrics_csv
-        << "```\n\n![trajectories](images/map_trajectories.png)\n\n![error against distance](images/error_vs_distance.png)\n\n";
+        << "```\n\n";
+    // Only the pictures this run could draw (no map, no ground truth: fewer).
+    for (const auto& [file, caption] : {std::pair<const char*, const char*>{"map_trajectories.png", "trajectories"},
+                                        {"error_vs_distance.png", "error against distance"}})
+      if (fs::exists(tmp / "images" / file)) out << "![" << caption << "](images/" << file << ")\n\n";
+    // Target tags from each trajectory: raw and corrected mean errors, and
+    // the leave-one-out on the references (which needs no target truth).
+    const auto cm = [](const Json& v) {
+      std::ostringstream os;
+      if (v.is_number()) os << std::fixed << std::setprecision(1) << 100.0 * v.get<double>() << " cm";
+      else os << "–";
+      return os.str();
+    };
+    if (!tags.empty()) {
+      out << "## Target tags (" << o.tags.method << ", mean error)\n\n"
+          << "| trajectory | located | raw | mean-corrected | local-corrected | references, leave-one-out raw / mean / local |\n"
+          << "|---|---|---|---|---|---|\n";
+      for (const auto& [name, t] : tags.items()) {
+        const Json& c = t["corrected"];
+        out << "| " << name << " | " << t["n_located"].get<std::size_t>() << " / " << t["n_targets"].get<std::size_t>()
+            << " | " << cm(t["mean_error_m"]) << " | " << (c.is_null() ? "–" : cm(c["mean"]["mean_error_m"])) << " | "
+            << (c.is_null() ? "–" : cm(c["local"]["mean_error_m"])) << " | ";
+        if (!c.is_null() && !c["leave_one_out"].is_null()) {
+          const Json& l = c["leave_one_out"];
+          out << l["n"].get<std::size_t>() << ": " << cm(l["raw_m"]) << " / " << cm(l["mean_m"]) << " / " << cm(l["local_m"]);
+        } else {
+          out << "–";
+        }
+        out << " |\n";
+      }
+      out << "\n";
+    }
     for (const auto& tr : trackers.all)
       if (fs::exists(tmp / "images" / ("tags_" + tr->name() + ".png")))
         out << "![tags from the " << tr->name() << " trajectory](images/tags_" << tr->name() << ".png)\n\n";

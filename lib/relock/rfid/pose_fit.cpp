@@ -14,47 +14,48 @@ Eigen::Vector2d antenna_in_world(const PoseFitRead& r, const core::Pose2D& pose)
   return {pose.x + c * r.antenna.x() - s * r.antenna.y(), pose.y + s * r.antenna.x() + c * r.antenna.y()};
 }
 
+double phase_residual(const PoseFitRead& r, const core::Pose2D& pose, Eigen::Vector3d* d_pose) {
+  const Eigen::Vector2d a = antenna_in_world(r, pose);
+  const Eigen::Vector3d diff(a.x() - r.tag.x(), a.y() - r.tag.y(), r.antenna_z - r.tag.z());
+  const double d = std::max(diff.norm(), 1e-9);
+  if (d_pose) {
+    if (r.moves) {
+      // d a / d yaw is the antenna's offset from the anchor turned by 90 degrees.
+      const double gx = r.wavenumber * diff.x() / d, gy = r.wavenumber * diff.y() / d;
+      *d_pose = {gx, gy, -gx * (a.y() - pose.y) + gy * (a.x() - pose.x)};
+    } else {
+      d_pose->setZero();
+    }
+  }
+  return r.wavenumber * d - r.phase;
+}
+
+void remove_piece_offsets(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, std::vector<double>& residual) {
+  std::vector<double> sum(n_pieces, 0.0);
+  std::vector<std::size_t> count(n_pieces, 0);
+  for (std::size_t i = 0; i < reads.size(); ++i) sum[reads[i].piece] += residual[i], count[reads[i].piece]++;
+  for (std::size_t i = 0; i < reads.size(); ++i) residual[i] -= sum[reads[i].piece] / static_cast<double>(count[reads[i].piece]);
+}
+
 namespace {
 
 struct Evaluation {
-  std::vector<double> residual;        // k d - phi, before the offset
+  std::vector<double> residual;        // with the best offsets
   std::vector<Eigen::Vector3d> ddist;  // d(k d) / d(x, y, yaw); zero for fixed reads
-  std::vector<double> offset;          // per piece
 };
 
 void evaluate(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& pose, bool with_jacobian,
               Evaluation& ev) {
   ev.residual.resize(reads.size());
   if (with_jacobian) ev.ddist.resize(reads.size());
-  std::vector<double> sum(n_pieces, 0.0);
-  std::vector<std::size_t> count(n_pieces, 0);
-  for (std::size_t i = 0; i < reads.size(); ++i) {
-    const auto& r = reads[i];
-    const Eigen::Vector2d a = antenna_in_world(r, pose);
-    const Eigen::Vector3d diff(a.x() - r.tag.x(), a.y() - r.tag.y(), r.antenna_z - r.tag.z());
-    const double d = std::max(diff.norm(), 1e-9);
-    ev.residual[i] = r.wavenumber * d - r.phase;
-    sum[r.piece] += ev.residual[i];
-    count[r.piece]++;
-    if (with_jacobian) {
-      if (!r.moves) {
-        ev.ddist[i].setZero();
-        continue;
-      }
-      // d a / d yaw is the antenna's offset from the anchor turned by 90 degrees.
-      const double gx = r.wavenumber * diff.x() / d, gy = r.wavenumber * diff.y() / d;
-      ev.ddist[i] = {gx, gy, -gx * (a.y() - pose.y) + gy * (a.x() - pose.x)};
-    }
-  }
-  ev.offset.assign(n_pieces, 0.0);
-  for (std::size_t p = 0; p < n_pieces; ++p)
-    if (count[p]) ev.offset[p] = -sum[p] / static_cast<double>(count[p]);
+  for (std::size_t i = 0; i < reads.size(); ++i)
+    ev.residual[i] = phase_residual(reads[i], pose, with_jacobian ? &ev.ddist[i] : nullptr);
+  remove_piece_offsets(reads, n_pieces, ev.residual);
 }
 
 struct Problem {
   const std::vector<PoseFitRead>* reads;
   std::size_t n_pieces;
-  mutable Evaluation ev;
 };
 
 double objective(unsigned, const double* x, double* grad, void* data) {
@@ -75,7 +76,7 @@ double pose_cost(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, co
   double f = 0.0;
   if (gradient) gradient->setZero();
   for (std::size_t i = 0; i < reads.size(); ++i) {
-    const double e = ev.residual[i] + ev.offset[reads[i].piece];
+    const double e = ev.residual[i];
     f += e * e;
     // The offsets are optimal, so their own derivative terms vanish.
     if (gradient) *gradient += 2.0 * e * ev.ddist[i];
@@ -87,16 +88,14 @@ std::vector<double> pose_residuals(const std::vector<PoseFitRead>& reads, std::s
                                    const core::Pose2D& pose) {
   Evaluation ev;
   evaluate(reads, n_pieces, pose, false, ev);
-  std::vector<double> out(reads.size());
-  for (std::size_t i = 0; i < reads.size(); ++i) out[i] = ev.residual[i] + ev.offset[reads[i].piece];
-  return out;
+  return ev.residual;
 }
 
 PoseFit fit_pose(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& start,
                  const PoseFitOptions& o, const std::vector<double>& travel) {
   PoseFit out;
   out.n_reads = reads.size();
-  Problem pb{&reads, n_pieces, {}};
+  Problem pb{&reads, n_pieces};
   nlopt::opt opt(nlopt::LD_LBFGS, 3);
   opt.set_min_objective(objective, &pb);
   opt.set_xtol_abs(1e-7);
@@ -130,8 +129,7 @@ PoseFit fit_pose(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, co
   for (std::size_t i = 0; i < reads.size(); ++i) {
     const Eigen::Vector3d j = ev.ddist[i] - mean_j[reads[i].piece];
     info += j * j.transpose();
-    const double e = ev.residual[i] + ev.offset[reads[i].piece];
-    cost += e * e;
+    cost += ev.residual[i] * ev.residual[i];
   }
   out.cost = cost;
   out.rms = reads.empty() ? 0.0 : std::sqrt(cost / static_cast<double>(reads.size()));

@@ -56,6 +56,15 @@ PoseFit fit_pose(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, co
 double pose_cost(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& pose,
                  Eigen::Vector3d* gradient = nullptr);
 
+/// One read's phase residual k |a - t| - phi with the anchor at `pose`,
+/// before its piece's offset; `d_pose` (when given) gets its derivative over
+/// (x, y, yaw), zero for a read that does not move.
+double phase_residual(const PoseFitRead& read, const core::Pose2D& pose, Eigen::Vector3d* d_pose = nullptr);
+
+/// Subtracts from each residual its piece's mean: the residuals with each
+/// piece's best offset.
+void remove_piece_offsets(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, std::vector<double>& residual);
+
 /// Each read's residual with the best offsets at `pose`, rad.
 std::vector<double> pose_residuals(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& pose);
 

@@ -22,23 +22,8 @@ void phase_terms(const WindowProblem& pb, const std::vector<core::Pose2D>& x, st
   const std::size_t n = pb.reads.size();
   e.resize(n);
   if (jac) jac->resize(n);
-  std::vector<double> sum(pb.n_pieces, 0.0);
-  std::vector<std::size_t> count(pb.n_pieces, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto& r = pb.reads[i];
-    const core::Pose2D& p = x[pb.segment[i]];
-    const Eigen::Vector2d a = antenna_in_world(r, p);
-    const Eigen::Vector3d diff(a.x() - r.tag.x(), a.y() - r.tag.y(), r.antenna_z - r.tag.z());
-    const double d = std::max(diff.norm(), 1e-9);
-    e[i] = r.wavenumber * d - r.phase;
-    sum[r.piece] += e[i];
-    count[r.piece]++;
-    if (jac) {
-      const double gx = r.wavenumber * diff.x() / d, gy = r.wavenumber * diff.y() / d;
-      (*jac)[i] = {gx, gy, -gx * (a.y() - p.y) + gy * (a.x() - p.x)};
-    }
-  }
-  for (std::size_t i = 0; i < n; ++i) e[i] -= sum[pb.reads[i].piece] / static_cast<double>(count[pb.reads[i].piece]);
+  for (std::size_t i = 0; i < n; ++i) e[i] = phase_residual(pb.reads[i], x[pb.segment[i]], jac ? &(*jac)[i] : nullptr);
+  remove_piece_offsets(pb.reads, pb.n_pieces, e);
 }
 
 }  // namespace

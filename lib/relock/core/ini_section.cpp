@@ -50,6 +50,10 @@ std::string strip_inline_comment(const std::string& value) {
 
 }  // namespace
 
+void require_positive(const std::string& source, const std::string& section, const std::string& key, double value) {
+  if (!(value > 0)) throw Error(source + ": [" + section + "] " + key + " must be > 0");
+}
+
 double parse_double(const std::string& text) {
   char* end = nullptr;
   errno = 0;

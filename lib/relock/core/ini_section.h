@@ -54,6 +54,10 @@ class IniSection {
   std::vector<Binding> bindings_;
 };
 
+/// Throws relock::Error "source: [section] key must be > 0" unless value > 0
+/// (NaN fails): the one check of options validated in one place.
+void require_positive(const std::string& source, const std::string& section, const std::string& key, double value);
+
 /// Parses a whole string as a finite number; throws std::invalid_argument.
 double parse_double(const std::string& text);
 /// Parses "true/false/1/0/yes/no/on/off"; throws std::invalid_argument.

@@ -17,9 +17,9 @@ void CorrectionOptions::bind(core::IniSection& s) {
 void CorrectionOptions::validate(const std::string& source) const {
   if (method != "mean" && method != "local")
     throw Error(source + ": [correction] method: '" + method + "' is not mean or local");
-  if (!(radius_m > 0)) throw Error(source + ": [correction] radius_m must be > 0");
-  if (!(path_scale_m > 0)) throw Error(source + ": [correction] path_scale_m must be > 0");
-  if (!(prior_weight > 0)) throw Error(source + ": [correction] prior_weight must be > 0");
+  core::require_positive(source, "correction", "radius_m", radius_m);
+  core::require_positive(source, "correction", "path_scale_m", path_scale_m);
+  core::require_positive(source, "correction", "prior_weight", prior_weight);
 }
 
 double path_position(const core::Trajectory& trajectory, const Eigen::Vector2d& p) {

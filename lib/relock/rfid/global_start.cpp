@@ -30,9 +30,7 @@ void GlobalStartOptions::bind(core::IniSection& s) {
 }
 
 void GlobalStartOptions::validate(const std::string& source) const {
-  const auto positive = [&](const char* key, double v) {
-    if (!(v > 0)) throw Error(source + ": [global_start] " + key + " must be > 0");
-  };
+  const auto positive = [&](const char* key, double v) { core::require_positive(source, "global_start", key, v); };
   positive("initial_travel_m", initial_travel_m);
   positive("retry_m", retry_m);
   positive("grid_m", grid_m);

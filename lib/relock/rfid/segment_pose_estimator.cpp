@@ -37,9 +37,7 @@ void SegmentOptions::bind(core::IniSection& s) {
 }
 
 void SegmentOptions::validate(const std::string& source) const {
-  const auto positive = [&](const char* key, double v) {
-    if (!(v > 0)) throw Error(source + ": [segment] " + key + " must be > 0");
-  };
+  const auto positive = [&](const char* key, double v) { core::require_positive(source, "segment", key, v); };
   positive("length_m", length_m);
   positive("max_gap_s", max_gap_s);
   positive("max_gap_m", max_gap_m);
@@ -72,7 +70,7 @@ void WindowOptions::validate(const std::string& source) const {
   if (!(length_m >= 0)) throw Error(source + ": [window] length_m must be >= 0");
   if (refit != "joint" && refit != "rigid" && refit != "none")
     throw Error(source + ": [window] refit: '" + refit + "' is not joint, rigid or none");
-  if (!(phase_std > 0)) throw Error(source + ": [window] phase_std_rad must be > 0");
+  core::require_positive(source, "window", "phase_std_rad", phase_std);
 }
 
 // The fit data of a stretch of path: reads grouped per link into gap-free,

@@ -21,9 +21,7 @@ void FusionOptions::bind(core::IniSection& s) {
 }
 
 void FusionOptions::validate(const std::string& source) const {
-  const auto positive = [&](const char* key, double v) {
-    if (!(v > 0)) throw Error(source + ": [fusion] " + key + " must be > 0");
-  };
+  const auto positive = [&](const char* key, double v) { core::require_positive(source, "fusion", key, v); };
   positive("gate_chi2", gate_chi2);
   positive("min_std_xy", min_std_xy);
   positive("min_std_yaw_deg", min_std_yaw);

@@ -116,17 +116,16 @@ int run(int argc, char** argv) {
       rfid.process(e);
       if (lidar) lidar->process(e), fused->process(e);
     }
+    const auto eo = eval::trajectory_errors(odo.trajectory(), truth);
+    const auto er = eval::trajectory_errors(rfid.trajectory(), truth);
     if (lidar) {
       const auto el = eval::trajectory_errors(lidar->trajectory(), truth), ef = eval::trajectory_errors(fused->trajectory(), truth);
       const double l = el && el->ate_mean_after_1m ? *el->ate_mean_after_1m : NAN, f = ef && ef->ate_mean_after_1m ? *ef->ate_mean_after_1m : NAN;
       std::printf("        lidar %.4f fused %.4f (fused / better of lidar and rfid: %.2f)\n", l, f,
-                  f / std::min(l, eval::trajectory_errors(rfid.trajectory(), truth) && eval::trajectory_errors(rfid.trajectory(), truth)->ate_mean_after_1m
-                                      ? *eval::trajectory_errors(rfid.trajectory(), truth)->ate_mean_after_1m : INFINITY));
+                  f / std::min(l, er && er->ate_mean_after_1m ? *er->ate_mean_after_1m : INFINITY));
       lidar_err.push_back(l);
       fused_err.push_back(f);
     }
-    const auto eo = eval::trajectory_errors(odo.trajectory(), truth);
-    const auto er = eval::trajectory_errors(rfid.trajectory(), truth);
     // The global start's outcome as the acceptance states it: the error
     // once the robot has travelled 1 m (the first fix comes before).
     double fe = NAN, fat = NAN;

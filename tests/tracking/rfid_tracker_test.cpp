@@ -94,7 +94,9 @@ TEST(RfidTracker, LabDesksBeatsOdometryTenfold) {
   EXPECT_GT(t->counts().accepted, 80u);
   EXPECT_EQ(t->counts().reads_target, 38895u);  // the targets' reads are not the tracker's
   for (const auto& est : t->estimates()) {
-    if (est.accepted) EXPECT_LT(std::sqrt(est.covariance(0, 0) + est.covariance(1, 1)), 0.1);
+    if (est.accepted) {
+      EXPECT_LT(std::sqrt(est.covariance(0, 0) + est.covariance(1, 1)), 0.1);
+    }
   }
 }
 

@@ -1,4 +1,4 @@
-add_executable(relock_app main.cpp cli.cpp info_command.cpp import_export_command.cpp simulate_command.cpp tags_command.cpp run_command.cpp map_command.cpp)
+add_executable(relock_app main.cpp cli.cpp info_command.cpp import_export_command.cpp simulate_command.cpp tags_command.cpp run_command.cpp map_command.cpp progress_bar.cpp)
 set_target_properties(relock_app PROPERTIES OUTPUT_NAME relock RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 target_include_directories(relock_app PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${TCLAP_INCLUDE_DIR})
 target_compile_definitions(relock_app PRIVATE RELOCK_VERSION="${PROJECT_VERSION}")

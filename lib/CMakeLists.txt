@@ -37,8 +37,10 @@ add_library(relock STATIC
   relock/lidar/likelihood_grid.cpp
   relock/pipeline/run.cpp
   relock/pipeline/run_options.cpp
+  relock/report/heat_map.cpp
   relock/report/line_plot.cpp
   relock/report/map_canvas.cpp
+  relock/report/tag_figures.cpp
   relock/rfid/fingerprint.cpp
   relock/rfid/global_start.cpp
   relock/rfid/holographic.cpp

@@ -11,6 +11,7 @@ add_executable(relock_tests
   io/rawlog_test.cpp
   io/text_formats_test.cpp
   pipeline/run_options_test.cpp
+  pipeline/run_test.cpp
   sim/simulator_test.cpp
   rfid/phase_relock_test.cpp
   rfid/pose_fit_test.cpp

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 #include <mrpt/obs/CObservation2DRangeScan.h>
 
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -255,6 +257,30 @@ TEST(MrptPlugin, RawlogEditReadsRelockRawlogsWithThePlugin) {
   EXPECT_EQ(ours.rfid_reads, 60u);
   EXPECT_EQ(ours.distinct_epcs, 3u);
   EXPECT_EQ(ours.reads_per_antenna.at(1), 30u);
+}
+
+// Progress comes from the reader's real position in the uncompressed
+// stream: monotonic, and exactly 1 at the end, gzip-compressed or plain.
+TEST(RawlogReader, FractionReadGrowsToOneOnCompressedAndPlainFiles) {
+  const std::string gz = RELOCK_SOURCE_DIR "/rawlogs/lab_o.rawlog";
+  const std::string d = test::temp_dir("rawlog_fraction");
+  ASSERT_EQ(std::system(("gzip -dc " + gz + " > " + d + "/plain.rawlog").c_str()), 0);
+  for (const std::string& path : {gz, d + "/plain.rawlog"}) {
+    RawlogReader reader(path);
+    RawlogEvent ev;
+    double last = 0.0;
+    std::size_t n = 0;
+    double at_half_events = NAN;
+    while (reader.next(ev)) {
+      const double f = reader.fraction_read();
+      ASSERT_GE(f, last) << path;
+      last = f;
+      if (++n == 2000) at_half_events = f;
+    }
+    EXPECT_DOUBLE_EQ(reader.fraction_read(), 1.0) << path;
+    EXPECT_GT(at_half_events, 0.0) << path;
+    EXPECT_LT(at_half_events, 1.0) << path;
+  }
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <utility>
 
 #include "relock/core/error.h"
 
@@ -15,6 +16,38 @@ void require_readable_file(const std::string& path) {
   if (std::filesystem::is_directory(path, ec)) throw Error(path + ": is a directory, not a file");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");
+}
+
+StagedFolder::StagedFolder(std::string target, std::string marker) : target_(std::move(target)) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (target_.empty()) throw Error("the output folder is not given");
+  while (target_.size() > 1 && target_.back() == '/') target_.pop_back();
+  if (fs::exists(target_, ec)) {
+    if (!fs::is_directory(target_, ec)) throw Error(target_ + ": exists and is not a folder");
+    if (!fs::is_empty(target_, ec) && !fs::exists(fs::path(target_) / marker, ec))
+      throw Error(target_ + ": a folder that is not an output of relock (no " + marker +
+                  "): it would be replaced; choose another output folder");
+  }
+  staging_ = target_ + ".tmp";
+  fs::remove_all(staging_, ec);
+  fs::create_directories(staging_, ec);
+  if (ec) throw Error(target_ + ": cannot write the output folder (" + ec.message() + ")");
+}
+
+StagedFolder::~StagedFolder() {
+  std::error_code ec;
+  if (!committed_) std::filesystem::remove_all(staging_, ec);
+}
+
+void StagedFolder::commit() {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::remove_all(target_, ec);
+  if (ec) throw Error(target_ + ": cannot replace (" + ec.message() + ")");
+  fs::rename(staging_, target_, ec);
+  if (ec) throw Error(target_ + ": cannot move the finished output into place (" + ec.message() + ")");
+  committed_ = true;
 }
 
 void write_file_atomically(const std::string& path,

@@ -11,6 +11,29 @@ namespace relock {
 /// beside `path`, which replaces `path` only if every write succeeded.
 void write_file_atomically(const std::string& path, const std::function<void(std::ostream&)>& write);
 
+/// An output folder built beside its target (`<target>.tmp`) and moved into
+/// place only by commit(), so that an output folder is either complete or
+/// absent. Refuses, before any work, a target it cannot write or that it
+/// must not replace: a file, or a non-empty folder without `marker` (the
+/// file every output of the command has). Gone, unless committed, when the
+/// object is destroyed (an exception unwinding the command).
+class StagedFolder {
+ public:
+  StagedFolder(std::string target, std::string marker);
+  ~StagedFolder();
+  StagedFolder(const StagedFolder&) = delete;
+  StagedFolder& operator=(const StagedFolder&) = delete;
+
+  /// The folder to write into.
+  const std::string& path() const { return staging_; }
+  /// Replaces the target with the staged folder.
+  void commit();
+
+ private:
+  std::string target_, staging_;
+  bool committed_ = false;
+};
+
 /// Throws relock::Error "path: cannot read (reason)" unless path is a readable regular file.
 void require_readable_file(const std::string& path);
 

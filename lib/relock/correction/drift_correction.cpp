@@ -15,8 +15,8 @@ void CorrectionOptions::bind(core::IniSection& s) {
 }
 
 void CorrectionOptions::validate(const std::string& source) const {
-  if (method != "mean" && method != "local")
-    throw Error(source + ": [correction] method: '" + method + "' is not mean or local");
+  if (method != "mean" && method != "local" && method != "none")
+    throw Error(source + ": [correction] method: '" + method + "' is not mean, local or none");
   core::require_positive(source, "correction", "radius_m", radius_m);
   core::require_positive(source, "correction", "path_scale_m", path_scale_m);
   core::require_positive(source, "correction", "prior_weight", prior_weight);

@@ -14,7 +14,8 @@ namespace relock::correction {
 
 /// [correction]: reference-tag drift correction of the target estimates.
 struct CorrectionOptions {
-  std::string method = "local";  // mean | local: the one error_corrected_m reports
+  std::string method = "local";  // mean | local: the one error_corrected_m reports; none: no correction
+  bool enabled() const { return method != "none"; }
   double radius_m = 2.0;         // local: weight exp(-d^2 / 2 r^2) by distance between estimates
   double path_scale_m = 3.0;     // local: and exp(-ds^2 / 2 s^2) by distance along the path
   double prior_weight = 0.05;    // local: the mean error's weight, where no reference is near

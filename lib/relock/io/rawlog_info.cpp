@@ -28,7 +28,7 @@ RawlogInfo summarize_rawlog(const std::string& path, const std::function<void(do
   RawlogEvent ev;
   std::size_t n = 0;
   while (reader.next(ev)) {
-    if (progress && ++n % 2048 == 0) progress(std::min(1.0, reader.stats().entries / 1e9));
+    if (progress && ++n % 2048 == 0) progress(reader.fraction_read());
     if (const auto* o = std::get_if<OdometryEvent>(&ev)) {
       ++info.odometry_samples;
       if (last_odo)

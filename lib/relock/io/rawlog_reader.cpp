@@ -10,8 +10,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
+#include <cstdint>
 #include <deque>
+#include <filesystem>
+#include <fstream>
+#include <limits>
 
 #include "relock/core/error.h"
 #include "relock/io/csv.h"
@@ -42,6 +45,24 @@ std::string RawlogStats::format() const {
 
 namespace {
 
+// The uncompressed size of a rawlog: a gzip member ends with it modulo
+// 2^32 (RFC 1952, ISIZE); a plain file is its own size. 0 when unknown.
+uint64_t stream_size(const std::string& path) {
+  std::error_code ec;
+  const uint64_t bytes = std::filesystem::file_size(path, ec);
+  if (ec) return 0;
+  std::ifstream in(path, std::ios::binary);
+  unsigned char magic[2] = {0, 0};
+  in.read(reinterpret_cast<char*>(magic), 2);
+  if (!in || magic[0] != 0x1f || magic[1] != 0x8b) return bytes;
+  if (bytes < 18) return 0;
+  unsigned char trailer[4];
+  in.seekg(static_cast<std::streamoff>(bytes - 4));
+  in.read(reinterpret_cast<char*>(trailer), 4);
+  if (!in) return 0;
+  return uint64_t(trailer[0]) | uint64_t(trailer[1]) << 8 | uint64_t(trailer[2]) << 16 | uint64_t(trailer[3]) << 24;
+}
+
 bool valid(mrpt::system::TTimeStamp ts) { return ts != mrpt::system::TTimeStamp(); }
 
 // NaN for a missing timestamp, resolved in read_entry().
@@ -65,6 +86,7 @@ void set_time(RawlogEvent& e, double t) {
 
 struct RawlogReader::Impl {
   std::string path;
+  uint64_t size = 0;  // of the uncompressed stream (mod 2^32 for gzip); 0: unknown
   mrpt::io::CFileGZInputStream file;
   mrpt::serialization::CArchive::UniquePtr archive;
   RawlogStats stats;
@@ -217,6 +239,7 @@ RawlogReader::RawlogReader(const std::string& path) : impl_(std::make_unique<Imp
   register_mrpt_classes();
   require_readable_file(path);
   impl_->path = path;
+  impl_->size = stream_size(path);
   if (!impl_->file.open(path)) throw Error(path + ": cannot open as a rawlog");
   impl_->archive = mrpt::serialization::archiveUniquePtrFrom(impl_->file);
 }
@@ -237,5 +260,15 @@ bool RawlogReader::next(RawlogEvent& event) {
 
 const RawlogStats& RawlogReader::stats() const { return impl_->stats; }
 const std::string& RawlogReader::path() const { return impl_->path; }
+
+double RawlogReader::fraction_read() const {
+  if (impl_->size == 0) return std::numeric_limits<double>::quiet_NaN();
+  const uint64_t pos = impl_->file.getPosition();
+  // Past 4 GiB the trailer wraps: the size is the smallest one congruent
+  // to it that is not behind the position.
+  uint64_t size = impl_->size;
+  while (size < pos) size += uint64_t(1) << 32;
+  return static_cast<double>(pos) / static_cast<double>(size);
+}
 
 }  // namespace relock::io

@@ -76,6 +76,12 @@ class RawlogReader {
   const RawlogStats& stats() const;
   const std::string& path() const;
 
+  /// How much of the (uncompressed) stream has been read, in [0, 1]: the
+  /// reader's byte position over the stream's size, which a gzip file states
+  /// in its trailer (modulo 4 GiB, resolved against the position). NaN when
+  /// the size is not known (not a regular file).
+  double fraction_read() const;
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -23,6 +23,7 @@
 #include "relock/io/tum.h"
 #include "relock/report/line_plot.h"
 #include "relock/report/map_canvas.h"
+#include "relock/report/tag_figures.h"
 #include "relock/rfid/tag_localization.h"
 #include "relock/tracking/odometry_tracker.h"
 #include "relock/tracking/particle_filter_tracker.h"
@@ -66,7 +67,12 @@ Inputs read_inputs(const RunOptions& o, const std::function<void(const std::stri
     for (const auto& w : loaded.warnings) warn(w);
     in.grid = loaded.grid;
   }
-  if (!o.input.tags.empty()) in.tags = io::read_tags_csv(o.input.tags);
+  if (!o.input.tags.empty()) {
+    in.tags = io::read_tags_csv(o.input.tags);
+    if (o.correction.enabled() && in.tags->count(core::TagRole::kReference) == 0)
+      throw Error(o.input.tags + ": no reference tag, but [correction] method = " + o.correction.method +
+                  " corrects with them (set [correction] method = none to run without)");
+  }
   if (!o.input.antennas.empty()) in.mounts = io::read_antennas_ini(o.input.antennas);
   core::Pose2D p;
   if (o.input.parse_initial_pose(p)) in.start = p;
@@ -124,7 +130,7 @@ Trackers make_trackers(const RunOptions& o, const Inputs& in, const std::functio
 struct Recording {
   std::vector<core::RfidRead> reads;
   core::AntennaMounts mounts;
-  std::size_t scans = 0;
+  std::size_t scans = 0, odometry = 0;
   double first_t = NAN, last_t = NAN;
   double seconds = 0.0;
 };
@@ -134,23 +140,29 @@ Recording track(const RunOptions& o, Trackers& trackers, const RunCallbacks& cb,
   const auto t0 = Clock::now();
   Recording rec;
   io::RawlogReader reader(o.input.rawlog);
-  const double size = static_cast<double>(fs::file_size(o.input.rawlog));
   io::RawlogEvent ev;
   std::size_t n = 0;
+  const auto report = [&](double fraction) {
+    if (cb.progress) cb.progress({"tracking", fraction, std::isnan(rec.first_t) ? 0.0 : rec.last_t - rec.first_t, "s"});
+  };
   while (reader.next(ev)) {
     const double t = io::event_time(ev);
     if (std::isnan(rec.first_t)) rec.first_t = t;
     rec.last_t = t;
     if (std::holds_alternative<io::ScanEvent>(ev)) ++rec.scans;
+    if (std::holds_alternative<io::OdometryEvent>(ev)) ++rec.odometry;
     if (const auto* r = std::get_if<io::RfidEvent>(&ev)) {
       rec.reads.insert(rec.reads.end(), r->reads.begin(), r->reads.end());
       if (rec.mounts.empty()) rec.mounts = r->antennas;
     }
     for (auto& tr : trackers.all) tr->process(ev);
-    // The reader's position in the file is not exposed; ~60 bytes per event is typical.
-    if (cb.progress && ++n % 200 == 0) cb.progress(std::min(1.0, static_cast<double>(n) / (size / 60.0 + 1)));
+    if (++n % 200 == 0) report(reader.fraction_read());
   }
-  if (cb.progress) cb.progress(1.0);
+  // Every tracker is carried by the odometry: without it nothing is tracked.
+  if (n == 0) throw Error(o.input.rawlog + ": no odometry, scan or RFID event: nothing to track");
+  if (rec.odometry == 0)
+    throw Error(o.input.rawlog + ": no odometry (CObservationOdometry or CActionRobotMovement2D): every tracker needs it");
+  report(1.0);
   if (reader.stats().time_regressions)
     warn(std::to_string(reader.stats().time_regressions) + " events older than the previous one of their sensor");
   rec.seconds = seconds_since(t0);
@@ -275,24 +287,49 @@ void draw_tags(const std::shared_ptr<mrpt::maps::COccupancyGridMap2D>& grid, con
   canvas.save_png(file.string());
 }
 
+// The tags localized from one trajectory, kept for the figures.
+struct TrackerTags {
+  const tracking::Tracker* tracker = nullptr;
+  std::vector<rfid::TagResult> results;
+  std::vector<double> errors, corrected_errors;  // of the located targets with a known position
+};
+
+struct TagsStage {
+  Json json = Json::object();  // the summary's "tags"
+  std::vector<TrackerTags> per_tracker;
+  double per_tag_ms = NAN;
+};
+
 // Tags localized from each trajectory: tags_<tracker>.csv and the summary's "tags".
-Json localize_tags(const RunOptions& o, const Trackers& trackers, const Inputs& in, const Recording& rec,
-                   const core::AntennaMounts& mounts, const fs::path& dir, double& per_tag_ms,
-                   const std::function<void(const std::string&)>& warn) {
-  Json tags_json = Json::object();
-  if (rec.reads.empty() || !in.tags) return tags_json;
+TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inputs& in, const Recording& rec,
+                        const core::AntennaMounts& mounts, const fs::path& dir, const RunCallbacks& cb,
+                        const std::function<void(const std::string&)>& warn) {
+  TagsStage stage;
+  Json& tags_json = stage.json;
+  if (rec.reads.empty() || !in.tags) return stage;
   if (mounts.empty()) {
     warn("no antenna mounts (rawlog or [input] antennas): tags not localized");
-    return tags_json;
+    return stage;
   }
   rfid::TagLocalizationOptions to;
   to.method = rfid::parse_tag_method(o.tags.method);
-  for (const auto& tr : trackers.all) {
-    if (tr->trajectory().size() < 2) continue;
-    const auto results = rfid::locate_tags(rec.reads, tr->trajectory(), mounts, *in.tags, to);
+  std::vector<const tracking::Tracker*> tracked;
+  for (const auto& tr : trackers.all)
+    if (tr->trajectory().size() >= 2) tracked.push_back(tr.get());
+  std::size_t tags_done = 0;
+  for (std::size_t k = 0; k < tracked.size(); ++k) {
+    const tracking::Tracker* tr = tracked[k];
+    const auto progress = [&](std::size_t done, std::size_t total) {
+      if (cb.progress && total)
+        cb.progress({"tags", (k + static_cast<double>(done) / total) / tracked.size(),
+                     static_cast<double>(tags_done + done), "tags"});
+    };
+    const auto results = rfid::locate_tags(rec.reads, tr->trajectory(), mounts, *in.tags, to, progress);
+    tags_done += results.size();
     // The summary's errors are those of the table, so the two always agree.
     auto rows = rfid::result_rows(results);
-    const auto corr = correction::correct_drift(results, tr->trajectory(), o.correction);
+    const auto corr = o.correction.enabled() ? correction::correct_drift(results, tr->trajectory(), o.correction)
+                                             : std::nullopt;
     const auto corrected_error = [&](const std::map<std::string, Eigen::Vector3d>& c, const rfid::TagResult& r) {
       const auto it = c.find(r.tag.epc);
       return it == c.end() ? std::optional<double>() : rfid::position_error(r.tag, it->second);
@@ -319,7 +356,8 @@ Json localize_tags(const RunOptions& o, const Trackers& trackers, const Inputs& 
       if (const auto e = corrected_error(corr->mean_corrected, results[i])) err_mean.push_back(*e);
       if (const auto e = corrected_error(corr->local_corrected, results[i])) err_local.push_back(*e);
     }
-    if (!results.empty()) per_tag_ms = 1e3 * secs / results.size();
+    if (!results.empty()) stage.per_tag_ms = 1e3 * secs / results.size();
+    stage.per_tracker.push_back({tr, results, err, o.correction.method == "mean" ? err_mean : err_local});
     const auto stats = [](const std::vector<double>& v, Json& j) {
       double mean = 0;
       for (double x : v) mean += x;
@@ -359,7 +397,7 @@ Json localize_tags(const RunOptions& o, const Trackers& trackers, const Inputs& 
     }
     tags_json[tr->name()] = j;
   }
-  return tags_json;
+  return stage;
 }
 
 void draw_map(const Trackers& trackers, const Inputs& in, const fs::path& dir) {
@@ -367,14 +405,18 @@ void draw_map(const Trackers& trackers, const Inputs& in, const fs::path& dir) {
   report::MapCanvas canvas(*in.grid);
   canvas.title("relock run: trajectories");
   std::vector<std::pair<std::string, report::Color>> legend;
+  // Good trackers lie on top of each other: each path is drawn narrower than
+  // the one before, so that every one stays visible at its edges.
+  int thickness = 2 * static_cast<int>(std::size(kTrackerOrder)) + 2;
   if (in.truth) {
-    canvas.path(*in.truth, {0, 0, 0}, 3);
+    canvas.path(*in.truth, {0, 0, 0}, thickness);
     legend.push_back({"ground truth", {0, 0, 0}});
   }
   for (const char* name : kTrackerOrder) {
+    thickness -= 2;
     const tracking::Tracker* tr = trackers.find(name);
     if (!tr) continue;
-    if (tr->trajectory().size() > 1) canvas.path(tr->trajectory(), tracker_color(name), 2);
+    if (tr->trajectory().size() > 1) canvas.path(tr->trajectory(), tracker_color(name), thickness);
     legend.push_back({name, tracker_color(name)});
   }
   if (in.tags) {
@@ -416,6 +458,88 @@ void draw_error_plot(const Trackers& trackers, const Inputs& in, const fs::path&
                           "position error (m)", series, clipped ? clip : 0.0);
 }
 
+// The distribution of target-tag errors, per trajectory: raw (solid) and
+// after the configured correction (dashed).
+void draw_error_cdf(const RunOptions& o, const TagsStage& stage, const fs::path& dir) {
+  std::vector<report::Series> series;
+  std::vector<double> p95;
+  for (const auto& t : stage.per_tracker)
+    if (!t.errors.empty()) p95.push_back(eval::percentile(t.errors, 0.95));
+  if (p95.empty()) return;
+  // As in the error plot: one trajectory gone astray must not squeeze the rest.
+  const double x_max = std::max(0.05, 2.0 * eval::percentile(p95, 0.5));
+  const auto cdf = [&](std::vector<double> e, const std::string& name, const report::Color& c, report::LineStyle style) {
+    std::sort(e.begin(), e.end());
+    report::Series s{name, c, {{0.0, 0.0}}, style};
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      if (e[i] > x_max) {
+        s.points.push_back({x_max, static_cast<double>(i) / e.size()});
+        break;
+      }
+      s.points.push_back({e[i], static_cast<double>(i) / e.size()});
+      s.points.push_back({e[i], static_cast<double>(i + 1) / e.size()});
+    }
+    if (s.points.back().second >= 1.0) s.points.push_back({x_max, 1.0});
+    series.push_back(std::move(s));
+  };
+  for (const auto& t : stage.per_tracker) {
+    if (t.errors.empty()) continue;
+    const std::string name = t.tracker->name();
+    cdf(t.errors, name, tracker_color(name), report::LineStyle::kSolid);
+    if (!t.corrected_errors.empty())
+      cdf(t.corrected_errors, name + ", " + o.correction.method + "-corrected", tracker_color(name), report::LineStyle::kDashed);
+  }
+  report::PlotAxes axes;
+  std::ostringstream title;
+  title << "relock run: target-tag errors (" << o.tags.method << "), cumulative, up to " << std::setprecision(2) << x_max << " m";
+  axes.title = title.str();
+  axes.x_label = "position error (m)";
+  axes.y_label = "fraction of located targets";
+  report::write_plot((dir / "images" / "tag_error_cdf.png").string(), axes, series);
+}
+
+// For the best trajectory (fused, else lidar, rfid, odometry): the phase
+// curves of the three best-read located targets, and the holographic score
+// around the best-read one.
+void draw_tag_figures(const TagsStage& stage, const Recording& rec, const core::AntennaMounts& mounts,
+                      const fs::path& dir, const std::function<void(const std::string&)>& warn) {
+  const TrackerTags* best = nullptr;
+  for (const char* name : {"fused", "lidar", "rfid", "odometry"})
+    for (const auto& t : stage.per_tracker)
+      if (!best && t.tracker->name() == name) best = &t;
+  if (!best) return;
+  std::vector<const rfid::TagResult*> located;
+  for (const auto& r : best->results)
+    if (r.tag.role == core::TagRole::kTarget && r.estimate.status == rfid::TagStatus::kLocated) located.push_back(&r);
+  if (located.empty()) return;
+  std::stable_sort(located.begin(), located.end(),
+                   [](const auto* a, const auto* b) { return a->estimate.n_reads > b->estimate.n_reads; });
+  located.resize(std::min<std::size_t>(located.size(), 3));
+  const auto reads = rfid::assemble_tag_reads(rec.reads, best->tracker->trajectory(), mounts);
+  for (std::size_t k = 0; k < located.size(); ++k) {
+    const rfid::TagResult& r = *located[k];
+    const auto it = reads.find(r.tag.epc);
+    if (it == reads.end()) continue;
+    std::ostringstream title;
+    title << "tag " << r.tag.epc << " from the " << best->tracker->name() << " trajectory";
+    const auto error = rfid::position_error(r.tag, r.estimate.position);
+    if (error) title << ", error " << std::fixed << std::setprecision(1) << 100.0 * *error << " cm";
+    try {
+      report::write_phase_curves((dir / "images" / ("phase_" + r.tag.epc + ".png")).string(), title.str(), it->second,
+                                 r.estimate.position);
+      if (k == 0) {
+        std::optional<Eigen::Vector3d> truth;
+        if (r.tag.has_xy()) truth = Eigen::Vector3d(*r.tag.x, *r.tag.y, r.estimate.position.z());
+        report::write_holographic_map((dir / "images" / ("holographic_" + r.tag.epc + ".png")).string(),
+                                      "holographic score of " + title.str(), it->second, r.estimate.position, truth,
+                                      rfid::HolographicOptions{});
+      }
+    } catch (const Error& e) {
+      warn(std::string("tag figures: ") + e.what());
+    }
+  }
+}
+
 // The median time of one segment fit (global starts, and segments with no
 // reads to fit, apart), ms.
 std::optional<double> per_segment_fit_ms(const Trackers& trackers) {
@@ -434,6 +558,9 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   const auto warn = [&](const std::string& w) {
     if (cb.warning) cb.warning(w);
   };
+  // Refused before any work when it cannot be written; gone if the run fails.
+  StagedFolder staged(out_dir, "summary.json");
+  const fs::path tmp(staged.path());
   const Inputs in = read_inputs(o, warn);
   Trackers trackers = make_trackers(o, in, warn);
   const Recording rec = track(o, trackers, cb, warn);
@@ -441,20 +568,20 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   const rfid::EstimatorCounts* rc = trackers.rfid ? &trackers.rfid->counts() : trackers.fused ? trackers.fused->rfid_counts() : nullptr;
   if (rc && rc->reads_unknown_epc) warn(std::to_string(rc->reads_unknown_epc) + " reads of EPCs in no tag list (ignored)");
 
-  // Write into a fresh folder beside the target, then move it into place.
-  const fs::path final_dir(out_dir), tmp = final_dir.string() + ".tmp";
-  fs::remove_all(tmp);
   fs::create_directories(tmp / "trajectories");
   fs::create_directories(tmp / "images");
 
   const Scores scores = score_trackers(trackers, in, tmp, warn);
   const auto t_tags = Clock::now();
-  double per_tag_ms = NAN;
-  const Json tags = localize_tags(o, trackers, in, rec, mounts, tmp, per_tag_ms, warn);
+  const TagsStage tag_stage = localize_tags(o, trackers, in, rec, mounts, tmp, cb, warn);
+  const Json& tags = tag_stage.json;
   const double tags_s = seconds_since(t_tags);
   const auto t_report = Clock::now();
+  if (cb.progress) cb.progress({"report", NAN, 0.0, ""});
   draw_map(trackers, in, tmp);
   draw_error_plot(trackers, in, tmp);
+  draw_error_cdf(o, tag_stage, tmp);
+  draw_tag_figures(tag_stage, rec, mounts, tmp, warn);
   const double report_s = seconds_since(t_report);
 
   const tracking::Tracker* lidar = trackers.find("lidar");
@@ -465,7 +592,7 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   timing["rfid_reads"] = rec.reads.size();
   timing["per_scan_ms"] = number(lidar && rec.scans ? std::optional<double>(1e3 * lidar->report().seconds / rec.scans) : std::nullopt);
   timing["per_segment_fit_ms"] = number(per_segment_fit_ms(trackers));
-  timing["per_tag_ms"] = number(per_tag_ms);
+  timing["per_tag_ms"] = number(tag_stage.per_tag_ms);
   Json stages;
   stages["read_and_track_s"] = rec.seconds;
   for (const auto& tr : trackers.all) stages[tr->name() + "_s"] = tr->report().seconds;
@@ -513,13 +640,23 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
       }
       out << "\n";
     }
+    if (fs::exists(tmp / "images" / "tag_error_cdf.png"))
+      out << "![target-tag errors, cumulative](images/tag_error_cdf.png)\n\n";
     for (const auto& tr : trackers.all)
       if (fs::exists(tmp / "images" / ("tags_" + tr->name() + ".png")))
         out << "![tags from the " << tr->name() << " trajectory](images/tags_" << tr->name() << ".png)\n\n";
+    // The phase curves and the holographic score, of the tags drawn.
+    std::vector<std::string> figures;
+    for (const auto& f : fs::directory_iterator(tmp / "images")) {
+      const std::string n = f.path().filename().string();
+      if (n.rfind("holographic_", 0) == 0 || n.rfind("phase_", 0) == 0) figures.push_back(n);
+    }
+    std::sort(figures.begin(), figures.end());
+    if (!figures.empty()) out << "## Phase of a few tags\n\n";
+    for (const auto& n : figures) out << "![" << n.substr(0, n.size() - 4) << "](images/" << n << ")\n\n";
     out << "Figures: `summary.json`; effective configuration: `config.ini`.\n";
   });
-  fs::remove_all(final_dir);
-  fs::rename(tmp, final_dir);
+  staged.commit();
 }
 
 }  // namespace relock::pipeline

@@ -8,8 +8,17 @@
 
 namespace relock::pipeline {
 
+/// Where a run is: its stage and how far into it, from a real position
+/// (bytes of the recording read, tags done), never from a guess.
+struct Progress {
+  std::string stage;   // "tracking", "tags", "report"
+  double fraction = 0.0;  // of the stage, [0, 1]; NaN when not known
+  double done = 0.0;      // in `unit`: seconds of the recording, tags, ...
+  std::string unit;       // "s" (of the recording) | "tags" | ""
+};
+
 struct RunCallbacks {
-  std::function<void(double)> progress;               // fraction of the recording read
+  std::function<void(const Progress&)> progress;
   std::function<void(const std::string&)> warning;    // one line each
 };
 

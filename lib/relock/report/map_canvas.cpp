@@ -140,6 +140,13 @@ void MapCanvas::title(const std::string& text) {
   cv::putText(impl_->img, text, cv::Point(8, 26), cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
 }
 
+std::pair<int, int> MapCanvas::pixel(double x, double y) const {
+  const cv::Point q = impl_->px(x, y);
+  return {q.x, q.y + impl_->margin_top};
+}
+
+int MapCanvas::map_bottom() const { return impl_->margin_top + impl_->area.rows; }
+
 void MapCanvas::save_png(const std::string& path) const {
   io::write_png(path, impl_->img);
 }

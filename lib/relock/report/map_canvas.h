@@ -2,6 +2,7 @@
 
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "relock/core/trajectory.h"
@@ -39,6 +40,11 @@ class MapCanvas {
   /// and a scale bar. Call it last: it grows the picture.
   void legend(const std::vector<std::pair<std::string, Color>>& lines);
   void title(const std::string& text);
+  /// The picture's (column, row) of a world point, as the saved PNG has it.
+  std::pair<int, int> pixel(double x, double y) const;
+  /// The height of the map part (rows from the top, title margin included);
+  /// the legend band lies below it.
+  int map_bottom() const;
   /// Writes the picture as PNG, completely or not at all.
   void save_png(const std::string& path) const;
 

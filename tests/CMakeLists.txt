@@ -22,6 +22,7 @@ add_executable(relock_tests
   eval/relations_test.cpp
   eval/trajectory_metrics_test.cpp
   tracking/trackers_test.cpp
+  tracking/map_origin_test.cpp
   tracking/rfid_tracker_test.cpp
   tracking/fused_tracker_test.cpp
   app/cli_test.cpp

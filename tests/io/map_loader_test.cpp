@@ -3,7 +3,11 @@
 #include <gtest/gtest.h>
 #include <mrpt/maps/COccupancyGridMap2D.h>
 
+#include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
 #include <opencv2/imgcodecs.hpp>
 
 #include "relock/core/error.h"
@@ -83,6 +87,131 @@ TEST(MapLoader, PlainImageAndGridmapRoundTripAndPng) {
   EXPECT_NEAR(again.grid->getPos(3.0 + 1.75, -1.0 + 0.95), 0.5f, 0.02f);
 }
 
+// A room drawn by hand as a ROS map: 60 x 40 pixels of 5 cm, walls on the
+// border, a wall along pixel column 20 and one along pixel row 12 (from
+// the top), a pillar at pixel (45, 30). Wall pixel (i, r) of the image is
+// the wall at x = origin_x + (i + 0.5) * res, y = origin_y + (39 - r + 0.5) * res.
+constexpr int kRoomW = 60, kRoomH = 40;
+constexpr double kRoomRes = 0.05;
+bool room_wall(int i, int r) {
+  return i == 0 || r == 0 || i == kRoomW - 1 || r == kRoomH - 1 || i == 20 || r == 12 || (i == 45 && r == 30);
+}
+
+std::string write_room(const std::string& dir, const std::string& name, double origin_x, double origin_y) {
+  cv::Mat img(kRoomH, kRoomW, CV_8UC1);
+  for (int r = 0; r < kRoomH; ++r)
+    for (int i = 0; i < kRoomW; ++i) img.at<uint8_t>(r, i) = room_wall(i, r) ? 0 : 254;
+  cv::imwrite(dir + "/" + name + ".pgm", img);
+  std::ostringstream y;
+  y << std::setprecision(17) << "image: " << name << ".pgm\nresolution: " << kRoomRes << "\norigin: [" << origin_x
+    << ", " << origin_y << ", 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  return test::write_text(dir + "/" + name + ".yaml", y.str());
+}
+
+// Acceptance of issue 14: origins 0, 0.1, 0.25, 0.5 and 0.9 of a cell off
+// whole cells (MRPT's setSize rounded them, moving the map by up to half a
+// cell). Every occupied cell is a wall pixel with its centre within 1 mm of
+// that wall, every wall pixel an occupied cell, and the cell edges fall
+// where the YAML puts them.
+TEST(MapLoader, RosMapOffWholeCellsHasItsCellsWhereTheYamlSays) {
+  const std::string d = test::temp_dir("map_offset");
+  for (const double f : {0.0, 0.1, 0.25, 0.5, 0.9}) {
+    SCOPED_TRACE("origin offset " + std::to_string(f) + " cell");
+    const double ox = -1.0 + f * kRoomRes, oy = 2.0 - f * kRoomRes;  // -y: the other rounding direction
+    const LoadedMap m = load_occupancy_grid(write_room(d, "room" + std::to_string(int(f * 100)), ox, oy));
+    const auto& g = *m.grid;
+    ASSERT_EQ(g.getSizeX(), unsigned(kRoomW));
+    ASSERT_EQ(g.getSizeY(), unsigned(kRoomH));
+    EXPECT_NEAR(g.getXMin(), ox, 1e-6);
+    EXPECT_NEAR(g.getYMin(), oy, 1e-6);
+    std::size_t walls = 0;
+    for (int cy = 0; cy < kRoomH; ++cy)
+      for (int cx = 0; cx < kRoomW; ++cx) {
+        const bool wall = room_wall(cx, kRoomH - 1 - cy);
+        walls += wall;
+        ASSERT_EQ(g.getCell(cx, cy) < 0.1f, wall) << "cell " << cx << ", " << cy;
+        if (!wall) continue;
+        const double wx = ox + (cx + 0.5) * kRoomRes, wy = oy + (cy + 0.5) * kRoomRes;
+        ASSERT_NEAR(g.idx2x(cx), wx, 1e-3);
+        ASSERT_NEAR(g.idx2y(cy), wy, 1e-3);
+        // Looked up by position: the wall's cell, 0.4 cell either side of its centre.
+        ASSERT_LT(g.getPos(wx + 0.4 * kRoomRes, wy - 0.4 * kRoomRes), 0.1f);
+        ASSERT_LT(g.getPos(wx - 0.4 * kRoomRes, wy + 0.4 * kRoomRes), 0.1f);
+      }
+    EXPECT_EQ(walls, 2u * kRoomW + 2u * (kRoomH - 2) + (kRoomH - 2) + (kRoomW - 3) + 1);
+    // The interior wall x = ox + 20.5 res: 0.6 cell beside it is free.
+    EXPECT_GT(g.getPos(ox + 21.1 * kRoomRes, oy + 5.5 * kRoomRes), 0.9f);
+    EXPECT_GT(g.getPos(ox + 19.9 * kRoomRes, oy + 5.5 * kRoomRes), 0.9f);
+  }
+}
+
+// The cases of the issue's report: -0.275 at 5 cm (half a cell) and -0.27 at 2 cm.
+TEST(MapLoader, TheReportedOriginsLoadWhereTheYamlSays) {
+  const std::string d = test::temp_dir("map_reported");
+  write_image(d + "/site.pgm");
+  for (const auto& [res, origin] : {std::pair{0.05, -0.275}, std::pair{0.02, -0.27}}) {
+    std::ostringstream y;
+    y << "image: site.pgm\nresolution: " << res << "\norigin: [" << origin << ", " << origin << ", 0]\n";
+    test::write_text(d + "/site.yaml", y.str());
+    const auto g = load_occupancy_grid(d + "/site.yaml").grid;
+    EXPECT_EQ(g->getSizeX(), 40u);
+    EXPECT_NEAR(g->idx2x(0), origin + res / 2, 1e-6);
+    EXPECT_NEAR(g->idx2y(0), origin + res / 2, 1e-6);
+    EXPECT_LT(g->getPos(origin + 10.5 * res, origin + 3.5 * res), 0.1f);  // the wall, pixel column 10
+  }
+}
+
+// `relock map` and the simulator write PNG + YAML: loading them gives the
+// very same cells at the very same positions, on whole cells or not, with
+// the origin and resolution written as a person would (0.05, not 0.0500000007).
+TEST(MapLoader, SavedYamlRoundTripsToTheSameCells) {
+  const std::string d = test::temp_dir("map_yaml_roundtrip");
+  for (const auto& [ox, oy] : {std::pair{-12.35, 3.0}, std::pair{-0.275, 1.013}, std::pair{7.0001, -4.449}}) {
+    auto g = make_placed_grid(ox, oy, 37, 23, 0.05, 1.0f);
+    for (int i = 0; i < 37; ++i) g->setCell(i, 5, 0.0f);
+    for (int j = 0; j < 23; ++j) g->setCell(30, j, 0.5f);
+    save_map_image(d + "/m.png", *g, true);
+    std::ifstream in(d + "/m.yaml");
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("resolution: 0.05\n"), std::string::npos) << text;
+    std::ostringstream origin;
+    origin << "origin: [" << ox << ", " << oy << ", 0.0]";
+    EXPECT_NE(text.find(origin.str()), std::string::npos) << text;
+    const auto back = load_occupancy_grid(d + "/m.yaml").grid;
+    ASSERT_EQ(back->getSizeX(), 37u);
+    ASSERT_EQ(back->getSizeY(), 23u);
+    EXPECT_EQ(back->getXMin(), g->getXMin());  // the same single-precision value, bit for bit
+    EXPECT_EQ(back->getYMin(), g->getYMin());
+    EXPECT_EQ(back->getResolution(), g->getResolution());
+    for (int j = 0; j < 23; ++j)
+      for (int i = 0; i < 37; ++i) ASSERT_NEAR(back->getCell(i, j), g->getCell(i, j), 0.01f) << i << ", " << j;
+  }
+}
+
+// MRPT's gridmap reader rounds the origin to whole cells: a grid off them
+// is refused, not written to come back moved; one on them round-trips.
+TEST(MapLoader, GridmapRefusesAnOriginOffWholeCells) {
+  const std::string d = test::temp_dir("map_gridmap_offset");
+  const auto off = make_placed_grid(-0.275, 0.0, 10, 10, 0.05, 1.0f);
+  EXPECT_FALSE(origin_on_whole_cells(*off));
+  try {
+    save_gridmap(d + "/off.gridmap.gz", *off);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("off.gridmap.gz: the map's origin (-0.275, 0) is not a whole number"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(d + "/off.gridmap.gz"));
+  const auto on = make_placed_grid(-0.3, 1.25, 10, 10, 0.05, 1.0f);
+  EXPECT_TRUE(origin_on_whole_cells(*on));
+  save_gridmap(d + "/on.gridmap.gz", *on);
+  const auto back = load_occupancy_grid(d + "/on.gridmap.gz").grid;
+  EXPECT_NEAR(back->getXMin(), -0.3, 1e-6);
+  EXPECT_NEAR(back->getYMin(), 1.25, 1e-6);
+  EXPECT_EQ(back->getSizeX(), 10u);
+}
+
 TEST(MapLoader, SimplemapIsRenderedToAGrid) {
   const std::string sm = std::string(RELOCK_SOURCE_DIR) + "/maps/mrpt_localization_demo.simplemap.gz";
   const LoadedMap m = load_occupancy_grid(sm);
@@ -123,6 +252,13 @@ TEST(MapLoader, BadInput) {
   EXPECT_NE(error_of(d + "/bad.gridmap.gz").find("bad.gridmap.gz: corrupt or truncated map file"),
             std::string::npos)
       << error_of(d + "/bad.gridmap.gz");
+  // So far from (0, 0) that MRPT's single-precision grid cannot place the
+  // cells within 0.1 mm: refused, not moved.
+  write_image(d + "/far.pgm");
+  test::write_text(d + "/far.yaml", "image: far.pgm\nresolution: 0.05\norigin: [100000.3, 0, 0]\n");
+  EXPECT_NE(error_of(d + "/far.yaml").find("far.yaml: key 'origin': origin (100000.3, 0) with resolution 0.05"),
+            std::string::npos)
+      << error_of(d + "/far.yaml");
   test::write_text(d + "/x.map", "?");
   EXPECT_NE(error_of(d + "/x.map").find("unknown map type"), std::string::npos);
 }

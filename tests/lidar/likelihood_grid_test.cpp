@@ -7,6 +7,8 @@
 
 #include <cmath>
 
+#include "relock/io/map_loader.h"
+
 namespace relock::lidar {
 namespace {
 
@@ -51,6 +53,32 @@ TEST(LikelihoodGrid, AScanAtPPeaksWithin5mmOfPEvenWithWallsOnTheBorder) {
   // Without the margin MRPT's field is a whole cell off: the reason for it.
   const auto [rx, ry] = likelihood_optimum(room, 1.37, 1.21);
   EXPECT_GT(std::hypot(rx, ry), 0.03);
+}
+
+// The same room with its corner 0.3 and 0.7 of a cell off whole cells (a
+// ROS map's origin): the copy keeps every cell where it was, and the fit
+// peaks at P as well. A copy sized by MRPT's setSize would round the corner
+// and move the field by up to half a cell.
+TEST(LikelihoodGrid, AGridOffWholeCellsKeepsItsCellsAndItsPeak) {
+  const double r = 0.05, ox = 0.3 * r, oy = -1.0 + 0.7 * r;
+  auto room = io::make_placed_grid(ox, oy, 80, 60, r, 1.0f);
+  const int nx = 80, ny = 60;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j)
+      if (i == 0 || j == 0 || i == nx - 1 || j == ny - 1 || (i == 50 && j > 20)) room->setCell(i, j, 0.0f);
+  auto grown = likelihood_grid(*room);
+  const int m = kLikelihoodMarginCells;
+  ASSERT_EQ(grown->getSizeX(), unsigned(nx + 2 * m));
+  for (int j = 0; j < ny; j += 7)
+    for (int i = 0; i < nx; i += 3) {
+      ASSERT_NEAR(grown->idx2x(i + m), room->idx2x(i), 1e-6);
+      ASSERT_NEAR(grown->idx2y(j + m), room->idx2y(j), 1e-6);
+      ASSERT_NEAR(grown->getCell(i + m, j + m), room->getCell(i, j), 0.01);  // MRPT stores log-odds bytes
+    }
+  EXPECT_NEAR(grown->getCell(0, 0), 0.5, 0.01);
+  const auto [dx, dy] = likelihood_optimum(*grown, ox + 1.37, oy + 1.21);
+  EXPECT_LE(std::abs(dx), 0.005);
+  EXPECT_LE(std::abs(dy), 0.005);
 }
 
 }  // namespace

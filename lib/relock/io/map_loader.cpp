@@ -8,9 +8,12 @@
 #include <mrpt/serialization/CArchive.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <iomanip>
+#include <sstream>
+#include <stdexcept>
 #include <opencv2/imgcodecs.hpp>
 
 #include "relock/core/error.h"
@@ -33,25 +36,69 @@ std::string lower(std::string s) {
   return s;
 }
 
+// MRPT keeps a grid's limits protected, and its setSize() rounds them to
+// whole cells. Member pointers formed through a derived type reach them on
+// any grid.
+struct GridLimits : COccupancyGridMap2D {
+  static void place(COccupancyGridMap2D& g, double x_min, double y_min) {
+    const double r = g.getResolution();
+    g.*(&GridLimits::m_xMin) = static_cast<float>(x_min);
+    g.*(&GridLimits::m_yMin) = static_cast<float>(y_min);
+    g.*(&GridLimits::m_xMax) = static_cast<float>(x_min + g.getSizeX() * r);
+    g.*(&GridLimits::m_yMax) = static_cast<float>(y_min + g.getSizeY() * r);
+    g.*(&GridLimits::m_likelihoodCacheOutDated) = true;
+  }
+};
+
+// The farthest a cell centre, as MRPT computes it in single precision, lies
+// from origin + (index + 0.5) * resolution. The corners are the worst:
+// there the errors of the origin and of the resolution times the index add up.
+double placement_error(const COccupancyGridMap2D& g, double x_min, double y_min, double resolution) {
+  double e = 0;
+  for (unsigned i : {0u, g.getSizeX() - 1})
+    e = std::max(e, std::abs(g.idx2x(i) - (x_min + (i + 0.5) * resolution)));
+  for (unsigned j : {0u, g.getSizeY() - 1})
+    e = std::max(e, std::abs(g.idx2y(j) - (y_min + (j + 0.5) * resolution)));
+  return e;
+}
+
+// The shortest decimal that reads back as `v`: a map file written from a
+// grid then gives the same single-precision origin and resolution.
+std::string shortest_decimal(float v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
 // ROS map_server semantics: a pixel's occupancy is (255 - v) / 255 (v / 255
 // when negated); above occupied_thresh it is occupied, below free_thresh free,
 // otherwise unknown. MRPT cells hold the probability of being free.
-std::shared_ptr<COccupancyGridMap2D> grid_from_image(const std::string& image_path,
-                                                     const ImageMapOptions& o) {
+// `origin_source` names where the origin comes from, for the error when
+// MRPT's grid cannot hold it.
+std::shared_ptr<COccupancyGridMap2D> grid_from_image(const std::string& image_path, const ImageMapOptions& o,
+                                                     const std::string& origin_source) {
   require_readable_file(image_path);
   const cv::Mat img = cv::imread(image_path, cv::IMREAD_GRAYSCALE);
   if (img.empty()) throw Error(image_path + ": not an image OpenCV can read");
   if (!(o.resolution > 0.0)) throw Error(image_path + ": resolution must be positive");
   if (!(o.free_thresh >= 0.0 && o.free_thresh < o.occupied_thresh && o.occupied_thresh <= 1.0))
     throw Error(image_path + ": thresholds must satisfy 0 <= free_thresh < occupied_thresh <= 1");
-  auto grid = std::make_shared<COccupancyGridMap2D>();
+  if (!std::isfinite(o.origin_x) || !std::isfinite(o.origin_y)) throw Error(origin_source + ": origin must be finite");
   const int w = img.cols, h = img.rows;
-  grid->setSize(o.origin_x, o.origin_x + w * o.resolution, o.origin_y, o.origin_y + h * o.resolution,
-                o.resolution, 0.5f);
-  const int gw = static_cast<int>(grid->getSizeX()), gh = static_cast<int>(grid->getSizeY());
-  for (int cy = 0; cy < std::min(h, gh); ++cy) {
+  auto grid = make_placed_grid(o.origin_x, o.origin_y, w, h, o.resolution, 0.5f);
+  const double e = placement_error(*grid, o.origin_x, o.origin_y, o.resolution);
+  if (!(e <= kMaxCellPlacementError)) {
+    std::ostringstream msg;
+    msg << std::setprecision(10) << origin_source << ": origin (" << o.origin_x << ", " << o.origin_y
+        << ") with resolution " << o.resolution << " and " << w << " x " << h
+        << " pixels: MRPT's single-precision grid would put cells up to " << std::setprecision(3) << e * 1000
+        << " mm from where the map says (at most " << kMaxCellPlacementError * 1000
+        << " mm allowed); move the origin nearer (0, 0)";
+    throw Error(msg.str());
+  }
+  for (int cy = 0; cy < h; ++cy) {
     const uint8_t* row = img.ptr<uint8_t>(h - 1 - cy);  // image row 0 is the top
-    for (int cx = 0; cx < std::min(w, gw); ++cx) {
+    for (int cx = 0; cx < w; ++cx) {
       const double occ = o.negate ? row[cx] / 255.0 : (255 - row[cx]) / 255.0;
       const float p_free = occ > o.occupied_thresh ? 0.0f : (occ < o.free_thresh ? 1.0f : 0.5f);
       grid->setCell(cx, cy, p_free);
@@ -100,7 +147,7 @@ LoadedMap load_ros_yaml(const std::string& path) {
   }
   const std::string img = resolve_path(image, fs::path(path).parent_path().string());
   if (!fs::exists(img)) throw Error(path + ": key 'image' names '" + img + "', which does not exist");
-  out.grid = grid_from_image(img, o);
+  out.grid = grid_from_image(img, o, path + ": key 'origin'");
   return out;
 }
 
@@ -133,11 +180,39 @@ LoadedMap load_occupancy_grid(const std::string& path, const ImageMapOptions& im
   }
   if (ends_with(name, ".yaml") || ends_with(name, ".yml")) return load_ros_yaml(path);
   for (const char* ext : {".png", ".pgm", ".jpg", ".jpeg", ".bmp"})
-    if (ends_with(name, ext)) return {grid_from_image(path, image), {}};
+    if (ends_with(name, ext)) return {grid_from_image(path, image, path), {}};
   throw Error(path + ": unknown map type (expected .gridmap[.gz], .simplemap[.gz], .yaml or an image)");
 }
 
+std::shared_ptr<COccupancyGridMap2D> make_placed_grid(double x_min, double y_min, unsigned size_x, unsigned size_y,
+                                                      double resolution, float p_free) {
+  if (!(resolution > 0.0) || size_x == 0 || size_y == 0)
+    throw std::invalid_argument("make_placed_grid: a grid needs cells and a positive resolution");
+  auto g = std::make_shared<COccupancyGridMap2D>();
+  // From (0, 0) the limits are whole cells already: setSize keeps the count.
+  g->setSize(0.0f, static_cast<float>(size_x * resolution), 0.0f, static_cast<float>(size_y * resolution),
+             static_cast<float>(resolution), p_free);
+  if (g->getSizeX() != size_x || g->getSizeY() != size_y)
+    throw std::logic_error("make_placed_grid: MRPT changed the cell count");
+  GridLimits::place(*g, x_min, y_min);
+  return g;
+}
+
+bool origin_on_whole_cells(const COccupancyGridMap2D& grid) {
+  const double r = grid.getResolution();
+  for (const double v : {double(grid.getXMin()), double(grid.getYMin())})
+    if (std::abs(v - r * std::round(v / r)) > kMaxCellPlacementError) return false;
+  return true;
+}
+
 void save_gridmap(const std::string& path, const COccupancyGridMap2D& grid) {
+  if (!origin_on_whole_cells(grid)) {
+    std::ostringstream msg;
+    msg << path << ": the map's origin (" << grid.getXMin() << ", " << grid.getYMin() << ") is not a whole number of "
+        << grid.getResolution() << " m cells from (0, 0), and MRPT's gridmap reader would move it to one; "
+        << "write the map as an image with a ROS .yaml instead";
+    throw Error(msg.str());
+  }
   const std::string tmp = path + ".tmp";
   {
     mrpt::io::CFileGZOutputStream f;
@@ -163,9 +238,9 @@ void save_map_image(const std::string& png_path, const COccupancyGridMap2D& grid
   if (!with_yaml) return;
   const fs::path yaml = fs::path(png_path).replace_extension(".yaml");
   write_file_atomically(yaml.string(), [&](std::ostream& out) {
-    out << std::setprecision(9) << "image: " << fs::path(png_path).filename().string() << "\n"
-        << "resolution: " << grid.getResolution() << "\n"
-        << "origin: [" << grid.getXMin() << ", " << grid.getYMin() << ", 0.0]\n"
+    out << "image: " << fs::path(png_path).filename().string() << "\n"
+        << "resolution: " << shortest_decimal(grid.getResolution()) << "\n"
+        << "origin: [" << shortest_decimal(grid.getXMin()) << ", " << shortest_decimal(grid.getYMin()) << ", 0.0]\n"
         << "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n";
   });
 }

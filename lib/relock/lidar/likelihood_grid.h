@@ -17,6 +17,7 @@ constexpr int kLikelihoodMarginCells = 2;
 /// column of a grid for one outside the map, so a wall drawn there (a
 /// room's border, a cropped map) would pull every pose one cell towards
 /// -x / -y: the 4-5 cm bias relock's lidar tracker had on every simulated map.
+/// The copy keeps the source's corner exactly, on whole cells or not.
 std::shared_ptr<mrpt::maps::COccupancyGridMap2D> likelihood_grid(const mrpt::maps::COccupancyGridMap2D& grid,
                                                                  int margin = kLikelihoodMarginCells);
 

@@ -396,7 +396,10 @@ SimulationOutput simulate(const Scenario& s, const std::string& out_dir,
   out.ground_truth = base + ".gt.tum";
   out.tags = base + ".tags.csv";
   out.antennas = base + ".antennas.ini";
-  out.gridmap = base + ".gridmap.gz";
+  // MRPT's gridmap format cannot hold a world map whose origin is not on
+  // whole cells (a ROS map's): its reader would move it. The PNG + YAML
+  // hold any origin.
+  if (io::origin_on_whole_cells(*grid)) out.gridmap = base + ".gridmap.gz";
   out.map_png = base + ".png";
   out.scenario = base + ".scenario.ini";
   out.preview = base + ".preview.png";
@@ -407,7 +410,10 @@ SimulationOutput simulate(const Scenario& s, const std::string& out_dir,
   io::write_tum(out.ground_truth, ground_truth);
   io::write_tags_csv(out.tags, tags);
   io::write_antennas_ini(out.antennas, rec.antennas);
-  io::save_gridmap(out.gridmap, *grid);
+  if (!out.gridmap.empty())
+    io::save_gridmap(out.gridmap, *grid);
+  else
+    say("map: origin not on whole cells, so no .gridmap.gz (MRPT would read it moved); the map is " + base + ".yaml");
   io::save_map_image(out.map_png, *grid, true);
   s.save(out.scenario);
   draw_preview(s, *grid, truth, tags, rec.antennas, crowds, out.preview);

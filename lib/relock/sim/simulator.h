@@ -17,7 +17,9 @@ struct SimulationOutput {
 
 /// Simulates the scenario and writes into `out_dir`: `<name>.rawlog`,
 /// `<name>.gt.tum`, `<name>.tags.csv`, `<name>.antennas.ini`,
-/// `<name>.gridmap.gz`, `<name>.png` + `<name>.yaml` (the map),
+/// `<name>.gridmap.gz` (not when the world map's origin is not on whole
+/// cells: MRPT's format would move it; `gridmap` is then empty),
+/// `<name>.png` + `<name>.yaml` (the map),
 /// `<name>.scenario.ini` (effective) and `<name>.preview.png`.
 /// Deterministic: the same scenario and seed give byte-identical files.
 /// `log` (may be empty) receives one line per phase.

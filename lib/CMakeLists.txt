@@ -11,6 +11,7 @@ add_library(relock STATIC
   relock/core/files.cpp
   relock/core/ini_section.cpp
   relock/core/odometry.cpp
+  relock/core/read_log.cpp
   relock/core/tag.cpp
   relock/core/trajectory.cpp
   relock/io/antennas_ini.cpp

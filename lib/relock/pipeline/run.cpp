@@ -1,6 +1,7 @@
 #include "relock/pipeline/run.h"
 
 #include <mrpt/maps/COccupancyGridMap2D.h>
+#include <sys/resource.h>
 
 #include <chrono>
 #include <cmath>
@@ -12,6 +13,7 @@
 
 #include "relock/core/error.h"
 #include "relock/core/files.h"
+#include "relock/core/read_log.h"
 #include "relock/correction/drift_correction.h"
 #include "relock/eval/statistics.h"
 #include "relock/eval/trajectory_metrics.h"
@@ -38,6 +40,13 @@ namespace {
 const char* const kTrackerOrder[] = {"odometry", "lidar", "rfid", "fused"};
 
 using Clock = std::chrono::steady_clock;
+
+// The process's peak resident memory so far, MB (getrusage: kB on Linux).
+double peak_rss_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / 1024.0;
+}
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // A number, or null when it could not be computed: never a made-up value.
@@ -142,6 +151,7 @@ Recording track(const RunOptions& o, Trackers& trackers, const RunCallbacks& cb,
   io::RawlogReader reader(o.input.rawlog);
   io::RawlogEvent ev;
   std::size_t n = 0;
+  core::ReadLog log;  // the tags' reads, packed while the filters run
   const auto report = [&](double fraction) {
     if (cb.progress) cb.progress({"tracking", fraction, std::isnan(rec.first_t) ? 0.0 : rec.last_t - rec.first_t, "s"});
   };
@@ -152,7 +162,7 @@ Recording track(const RunOptions& o, Trackers& trackers, const RunCallbacks& cb,
     if (std::holds_alternative<io::ScanEvent>(ev)) ++rec.scans;
     if (std::holds_alternative<io::OdometryEvent>(ev)) ++rec.odometry;
     if (const auto* r = std::get_if<io::RfidEvent>(&ev)) {
-      rec.reads.insert(rec.reads.end(), r->reads.begin(), r->reads.end());
+      log.append(r->reads);
       if (rec.mounts.empty()) rec.mounts = r->antennas;
     }
     for (auto& tr : trackers.all) tr->process(ev);
@@ -163,6 +173,7 @@ Recording track(const RunOptions& o, Trackers& trackers, const RunCallbacks& cb,
   if (rec.odometry == 0)
     throw Error(o.input.rawlog + ": no odometry (CObservationOdometry or CActionRobotMovement2D): every tracker needs it");
   report(1.0);
+  rec.reads = log.expand();
   if (reader.stats().time_regressions)
     warn(std::to_string(reader.stats().time_regressions) + " events older than the previous one of their sensor");
   rec.seconds = seconds_since(t0);
@@ -564,6 +575,7 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   const Inputs in = read_inputs(o, warn);
   Trackers trackers = make_trackers(o, in, warn);
   const Recording rec = track(o, trackers, cb, warn);
+  const double tracking_peak_mb = peak_rss_mb();
   const core::AntennaMounts& mounts = in.mounts.empty() ? rec.mounts : in.mounts;
   const rfid::EstimatorCounts* rc = trackers.rfid ? &trackers.rfid->counts() : trackers.fused ? trackers.fused->rfid_counts() : nullptr;
   if (rc && rc->reads_unknown_epc) warn(std::to_string(rc->reads_unknown_epc) + " reads of EPCs in no tag list (ignored)");
@@ -599,6 +611,10 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   stages["tags_s"] = tags_s;
   stages["report_s"] = report_s;
   timing["stages"] = stages;
+  Json memory;
+  memory["peak_after_tracking_mb"] = tracking_peak_mb;
+  memory["peak_mb"] = peak_rss_mb();
+  timing["memory"] = memory;
   Json summary;
   summary["trackers"] = scores.trackers;
   summary["tags"] = tags;

@@ -1,5 +1,6 @@
 #include <cstdio>
 #include <iostream>
+#include <sstream>
 
 #include "cli.h"
 #include "commands.h"
@@ -58,6 +59,13 @@ int info_command(const Args& args) {
   if (st.time_regressions)
     std::printf("warning              : %zu events older than the previous one of their sensor\n",
                 st.time_regressions);
+  for (const auto& note : st.notes) {
+    // What `relock import` found and did (no-return value, stamps reordered, steps merged, motion model).
+    std::printf("import note          :\n");
+    std::istringstream lines(note);
+    for (std::string line; std::getline(lines, line);)
+      if (!line.empty() && line[0] != '#') std::printf("  %s\n", line.c_str());
+  }
   std::printf("ground truth         : %s\n", in.ground_truth.empty() ? "none" : in.ground_truth.c_str());
   return 0;
 }

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <cstdio>
 #include <fstream>
 
 #include "test_util.h"
@@ -196,6 +197,43 @@ TEST(Cli, MapBuildsTheLabDesksRoomFromItsRun) {
   expect_one_error_line(out, "no 2D scan");
   EXPECT_NE(relock("import --out " + d + "/x.rawlog", out), 0);
   expect_one_error_line(out, "--odometry and --reads (or --carmen)");
+}
+
+TEST(Cli, ImportCarmenAndInfoReportWhatTheImportDid) {
+  std::string out;
+  const std::string d = relock::test::temp_dir("cli_carmen");
+  // 30 scans of 4 beams, beam 0 at the 50 m no-return mark, one stamp 0.7 s back; ODOM at twice the scan rate.
+  std::string log = "# test\n";
+  char buf[200];
+  for (int i = 0; i < 30; ++i) {
+    const double t = 10.0 + 0.2 * i - (i == 12 ? 0.9 : 0.0);
+    std::snprintf(buf, sizeof buf, "ODOM %.3f 0 0 0 0 0 %.6f h %.6f\nODOM %.3f 0 0 0 0 0 %.6f h %.6f\n", 0.1 * i,
+                  10.0 + 0.2 * i - 0.15, 0.0, 0.1 * i + 0.05, 10.0 + 0.2 * i - 0.05, 0.0);
+    log += buf;
+    std::snprintf(buf, sizeof buf, "FLASER 4 50.00 1.5 2.5 3.5 %.3f 0 0 %.3f 0 0 %.6f h %.6f\n", 0.1 * i, 0.1 * i, t, t);
+    log += buf;
+  }
+  const std::string clf = relock::test::write_text(d + "/t.clf", log);
+  ASSERT_EQ(relock("import --carmen " + clf + " --odometry odom --actions-observations --out " + d + "/t.rawlog", out), 0)
+      << out;
+  EXPECT_NE(out.find("50.00 m (from readings), 30 readings dropped"), std::string::npos) << out;
+  EXPECT_NE(out.find("warning: "), std::string::npos) << out;
+  ASSERT_EQ(relock("info " + d + "/t.rawlog", out), 0) << out;
+  EXPECT_NE(out.find("actions-observations"), std::string::npos) << out;
+  EXPECT_NE(out.find("30 scans"), std::string::npos) << out;
+  EXPECT_NE(out.find("no_return_m = 50"), std::string::npos) << out;
+  EXPECT_NE(out.find("scans_reordered = 1"), std::string::npos) << out;
+  EXPECT_NE(out.find("steps_merged = "), std::string::npos) << out;
+  EXPECT_NE(out.find("model = gaussian"), std::string::npos) << out;
+  EXPECT_EQ(out.find("not used by relock"), std::string::npos) << out;
+  // Bad options: one error line each.
+  EXPECT_NE(relock("import --carmen " + clf + " --odometry wheels --out " + d + "/x.rawlog", out), 0);
+  expect_one_error_line(out, "'wheels' is neither flaser nor odom");
+  EXPECT_NE(relock("import --carmen " + clf + " --motion a1=-1 --out " + d + "/x.rawlog", out), 0);
+  expect_one_error_line(out, "[motion_model] a1");
+  EXPECT_NE(relock("import --carmen " + clf + " --motion b7=1 --out " + d + "/x.rawlog", out), 0);
+  expect_one_error_line(out, "b7");
+  EXPECT_FALSE(relock::test::exists(d + "/x.rawlog"));
 }
 #endif
 

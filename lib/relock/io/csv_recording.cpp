@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "relock/core/error.h"
+#include "relock/core/trajectory.h"
 #include "relock/io/antennas_ini.h"
 #include "relock/io/observation_rfid_phase.h"
 #include "relock/io/odometry_csv.h"
@@ -60,9 +61,11 @@ std::shared_ptr<CObservationRFIDPhase> new_report(const core::AntennaMounts& ant
 
 }  // namespace
 
-void write_rawlog(const CsvRecording& rec, const std::string& path, RawlogFormat format, double rfid_report_s,
-                  int compression_level) {
-  RawlogWriter w(path, format, compression_level);
+WrittenCounts write_rawlog(const CsvRecording& rec, const std::string& path, RawlogFormat format, double rfid_report_s,
+                          int compression_level, const ActionOptions& actions, const std::string& note) {
+  RawlogWriter w(path, format, compression_level, actions);
+  WrittenCounts counts;
+  const bool odometry_at_scans = format == RawlogFormat::kActionsObservations && actions.one_step_per_frame;
   std::size_t io = 0, is = 0, ir = 0;
   const double inf = std::numeric_limits<double>::infinity();
   for (;;) {
@@ -73,6 +76,13 @@ void write_rawlog(const CsvRecording& rec, const std::string& path, RawlogFormat
     if (to <= ts && to <= tr) {
       w.add_odometry(rec.odometry[io++]);
     } else if (ts <= tr) {
+      // An action ends where its scan was taken: odometry between two samples is interpolated there.
+      if (odometry_at_scans && io > 0 && to != inf && rec.odometry[io - 1].t < ts) {
+        const auto& lo = rec.odometry[io - 1];
+        const auto& hi = rec.odometry[io];
+        const core::Trajectory span({{lo.t, lo.pose}, {hi.t, hi.pose}});
+        w.add_interpolated_odometry({ts, *span.interpolate(ts)});
+      }
       w.add_observation(to_scan(rec.scans[is++], rec.lidar));
     } else {
       auto report = new_report(rec.antennas);
@@ -86,7 +96,13 @@ void write_rawlog(const CsvRecording& rec, const std::string& path, RawlogFormat
       w.add_observation(report);
     }
   }
+  if (!note.empty()) w.set_note(note);
   w.close();
+  counts.actions = w.actions_written();
+  counts.steps_merged = w.steps_merged();
+  counts.odometry_interpolated = w.odometry_interpolated();
+  counts.trailing_odometry_dropped = w.trailing_odometry_dropped();
+  return counts;
 }
 
 CsvRecording read_recording(const std::string& rawlog_path) {

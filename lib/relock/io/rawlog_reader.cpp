@@ -4,6 +4,7 @@
 #include <mrpt/obs/CActionCollection.h>
 #include <mrpt/obs/CActionRobotMovement2D.h>
 #include <mrpt/obs/CObservation2DRangeScan.h>
+#include <mrpt/obs/CObservationComment.h>
 #include <mrpt/obs/CObservationOdometry.h>
 #include <mrpt/obs/CSensoryFrame.h>
 #include <mrpt/serialization/CArchive.h>
@@ -16,6 +17,7 @@
 #include "relock/core/error.h"
 #include "relock/io/csv.h"
 #include "relock/io/observation_rfid_phase.h"
+#include "relock/io/rawlog_writer.h"
 
 namespace relock::io {
 
@@ -117,6 +119,9 @@ struct RawlogReader::Impl {
         e.antennas.push_back({a.port, a.pose_on_robot.x(), a.pose_on_robot.y(), a.pose_on_robot.z(),
                               a.pose_on_robot.yaw(), a.beam_width});
       out.push_back(std::move(e));
+    } else if (auto note = std::dynamic_pointer_cast<mrpt::obs::CObservationComment>(obs);
+               note && note->text.rfind(kNoteMarker, 0) == 0) {
+      stats.notes.push_back(note->text);
     } else {
       stats.skipped[obs->GetRuntimeClass()->className]++;
     }

@@ -51,6 +51,8 @@ struct RawlogStats {
   std::size_t unpaired_sensory_frames = 0;
   std::size_t time_regressions = 0;
   std::size_t untimed_events = 0;  // without a timestamp; given their neighbour's               // events older than their stream's last
+  // Texts of the notes relock wrote into the rawlog (RawlogWriter::set_note).
+  std::vector<std::string> notes;
   double first_time = 0.0, last_time = 0.0;       // over all timestamps (valid when entries > 0)
   bool has_time = false;
 

@@ -2,16 +2,23 @@
 // its relations: odometry, relock map (ICP-SLAM) and lidar-only tracking on
 // that map, side by side.
 //
-//   relock_slam_bench [DIR]   (DIR: ../shared/data/slam-benchmark-2d)
+//   relock_slam_bench [DIR] [NAME=trajectory.tum ...]   (DIR: ../shared/data/slam-benchmark-2d)
+//
+// Each NAME=FILE (a TUM trajectory, e.g. MRPT's rbpf-slam path converted to
+// TUM, docs/BENCHMARKS.md) is scored with the same relations, beside.
 #include <mrpt/maps/COccupancyGridMap2D.h>
 
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "relock/eval/relations.h"
 #include "relock/io/carmen.h"
 #include "relock/io/rawlog_reader.h"
+#include "relock/io/tum.h"
 #include "relock/lidar/icp_slam.h"
 #include "relock/tracking/odometry_tracker.h"
 #include "relock/tracking/particle_filter_tracker.h"
@@ -21,6 +28,13 @@ namespace fs = std::filesystem;
 
 int main(int argc, char** argv) {
   const std::string dir = argc > 1 ? argv[1] : "../shared/data/slam-benchmark-2d";
+  std::vector<std::pair<std::string, std::string>> extra;  // name, TUM file
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    const auto eq = a.find('=');
+    if (eq == std::string::npos) return std::printf("expected NAME=trajectory.tum, got '%s'\n", argv[i]), 1;
+    extra.emplace_back(a.substr(0, eq), a.substr(eq + 1));
+  }
   const std::string clf = dir + "/original/mit-csail.clf", rel = dir + "/relations/mit-csail.relations";
   if (!fs::exists(clf)) {
     std::printf("no %s\n", clf.c_str());
@@ -29,7 +43,10 @@ int main(int argc, char** argv) {
   const fs::path tmp = fs::temp_directory_path() / "relock_slam_bench";
   fs::create_directories(tmp);
   const std::string rawlog = (tmp / "mit-csail.rawlog").string();
-  const auto rec = io::read_carmen(clf);
+  io::CarmenReport import;
+  const auto rec = io::read_carmen(clf, {}, &import);
+  std::printf("import: no return %.2f m (from %s, %zu readings), %zu scans reordered\n", import.no_return_m,
+              import.no_return_from.c_str(), import.no_return_readings, import.scans_reordered);
   io::write_rawlog(rec, rawlog, io::RawlogFormat::kObservationsOnly);
   const auto relations = eval::read_relations(rel);
 
@@ -61,6 +78,7 @@ int main(int argc, char** argv) {
   row("odometry", odo.trajectory(), 0.0);
   row("relock map (ICP-SLAM, no loop closure)", slam.path, t_map);
   row("lidar PF on that map", lidar.trajectory(), lidar.report().seconds);
+  for (const auto& [name, file] : extra) row(name.c_str(), io::read_tum(file), 0.0);
   std::printf("lidar PF throughput: %.0f x real time (%.2f ms per scan)\n", duration / lidar.report().seconds,
               1e3 * lidar.report().seconds / rec.scans.size());
   return 0;

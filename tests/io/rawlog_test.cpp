@@ -1,5 +1,11 @@
 #include <gtest/gtest.h>
+#include <mrpt/io/CFileGZInputStream.h>
+#include <mrpt/obs/CActionCollection.h>
+#include <mrpt/obs/CActionRobotMovement2D.h>
 #include <mrpt/obs/CObservation2DRangeScan.h>
+#include <mrpt/poses/CPosePDFGaussian.h>
+#include <mrpt/poses/CPosePDFParticles.h>
+#include <mrpt/serialization/CArchive.h>
 
 #include <filesystem>
 #include <fstream>
@@ -119,6 +125,81 @@ TEST_P(RawlogRoundTrip, EveryEventComesBackInTimeOrder) {
 
 INSTANTIATE_TEST_SUITE_P(BothFormats, RawlogRoundTrip,
                          ::testing::Values(RawlogFormat::kObservationsOnly, RawlogFormat::kActionsObservations));
+
+// The actions of a rawlog as MRPT reads them.
+std::vector<mrpt::obs::CActionRobotMovement2D::Ptr> actions_of(const std::string& path) {
+  mrpt::io::CFileGZInputStream f(path);
+  auto ar = mrpt::serialization::archiveFrom(f);
+  std::vector<mrpt::obs::CActionRobotMovement2D::Ptr> out;
+  for (;;) {
+    mrpt::serialization::CSerializable::Ptr obj;
+    try {
+      obj = ar.ReadObject();
+    } catch (const std::exception&) {
+      break;
+    }
+    if (auto acts = std::dynamic_pointer_cast<mrpt::obs::CActionCollection>(obj))
+      for (const auto& a : *acts)
+        if (auto mv = std::dynamic_pointer_cast<mrpt::obs::CActionRobotMovement2D>(a.get_ptr())) out.push_back(mv);
+  }
+  return out;
+}
+
+TEST(RawlogWriter, WritesTheMotionModelInItsDocumentedUnits) {
+  const std::string d = test::temp_dir("rawlog_motion");
+  ActionOptions a;
+  auto& m = a.motion;
+  m.a1 = 0.1, m.a2 = 0.002, m.a3 = 5.0, m.a4 = 0.1, m.min_std_xy = 0.02, m.min_std_yaw = 1.0 * M_PI / 180;
+  {
+    RawlogWriter w(d + "/g.rawlog", RawlogFormat::kActionsObservations, 1, a);
+    w.add_odometry({1.0, {0, 0, 0}});
+    w.add_odometry({2.0, {2, 0, 0}});          // 2 m straight
+    w.add_odometry({3.0, {2, 0, M_PI / 2}});  // 90 deg on the spot
+    w.close();
+  }
+  const auto g = actions_of(d + "/g.rawlog");
+  ASSERT_EQ(g.size(), 3u);
+  const auto cov = [](const mrpt::obs::CActionRobotMovement2D& act) {
+    auto pdf = std::dynamic_pointer_cast<mrpt::poses::CPosePDFGaussian>(act.poseChange.get_ptr());
+    EXPECT_TRUE(pdf);
+    return pdf ? pdf->cov : mrpt::math::CMatrixDouble33();
+  };
+  const double deg = M_PI / 180;
+  const double single = 1e-7;  // MRPT stores the covariance in single precision
+  // Straight: std_xy = 0.02 + 0.1 * 2, std_yaw = 1 + 5 * 2 deg (MRPT puts the yaw's lever arm on y).
+  EXPECT_NEAR(std::sqrt(cov(*g[1])(0, 0)), 0.22, single);
+  EXPECT_NEAR(std::sqrt(cov(*g[1])(2, 2)), 11 * deg, single);
+  // Turn: std_xy = 0.02 + 0.002 * 90, std_yaw = 1 + 0.1 * 90 deg.
+  EXPECT_NEAR(std::sqrt(cov(*g[2])(0, 0)), 0.2, single);
+  EXPECT_NEAR(std::sqrt(cov(*g[2])(2, 2)), 10 * deg, single);
+
+  // Thrun: sampled increments, the raw increment kept exactly for relock.
+  a.motion.model = "thrun";
+  a.motion.thrun_samples = 50;
+  {
+    RawlogWriter w(d + "/t.rawlog", RawlogFormat::kActionsObservations, 1, a);
+    w.add_odometry({1.0, {0, 0, 0}});
+    w.add_odometry({2.0, {1, 0.5, 0.3}});
+    w.close();
+  }
+  const auto t = actions_of(d + "/t.rawlog");
+  ASSERT_EQ(t.size(), 2u);
+  auto parts = std::dynamic_pointer_cast<mrpt::poses::CPosePDFParticles>(t[1]->poseChange.get_ptr());
+  ASSERT_TRUE(parts);
+  EXPECT_EQ(parts->size(), 50u);
+  RawlogReader r(d + "/t.rawlog");
+  RawlogEvent ev;
+  std::vector<core::Pose2D> poses;
+  while (r.next(ev))
+    if (const auto* o = std::get_if<OdometryEvent>(&ev)) poses.push_back(o->sample.pose);
+  ASSERT_EQ(poses.size(), 2u);
+  EXPECT_NEAR(poses[1].x - poses[0].x, 1.0, 1e-9);
+  EXPECT_NEAR(poses[1].yaw - poses[0].yaw, 0.3, 1e-9);
+
+  ActionOptions bad;
+  bad.motion.model = "ackermann";
+  EXPECT_THROW(RawlogWriter(d + "/b.rawlog", RawlogFormat::kActionsObservations, 1, bad), Error);
+}
 
 TEST(RawlogWriter, LeavesNothingWhenNotClosed) {
   const std::string p = test::temp_dir("rawlog_abort") + "/x.rawlog";

@@ -3,10 +3,14 @@
 // error, the global fix's error after 1 m of travel, and timings.
 //
 //   relock_rfid_track_bench SCENARIO.ini [--seeds N] [--set Section.key=value ...]
-//                           [--known-start] [--with-lidar] [--run Section.key=value ...]
+//                           [--known-start] [--with-lidar] [--isar] [--run Section.key=value ...]
 // --set changes the scenario (simulation), --run the tracker's options
-// ([segment], [window], [global_start], [fusion]). --with-lidar also runs
+// ([segment], [window], [global_start], [fusion], [isar]). --with-lidar also runs
 // the lidar-only and the fused particle filters on the scenario's map.
+// --isar also runs the ISAR-SAR tracker (from the true start with
+// --known-start, else from the segment estimator's global start) and
+// localizes the target tags (Phase ReLock) from its trajectory, the true
+// one and the odometry's.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,6 +21,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include "relock/core/ini_section.h"
 #include "relock/eval/statistics.h"
 #include "relock/eval/trajectory_metrics.h"
@@ -25,7 +31,9 @@
 #include "relock/io/rawlog_reader.h"
 #include "relock/io/tags_csv.h"
 #include "relock/io/tum.h"
+#include "relock/rfid/tag_localization.h"
 #include "relock/sim/simulator.h"
+#include "relock/tracking/isar_tracker.h"
 #include "relock/tracking/odometry_tracker.h"
 #include "relock/tracking/particle_filter_tracker.h"
 #include "relock/tracking/rfid_tracker.h"
@@ -56,7 +64,7 @@ int run(int argc, char** argv) {
   }
   std::string scenario_path = argv[1];
   unsigned seeds = 10;
-  bool known_start = false, with_lidar = false;
+  bool known_start = false, with_lidar = false, with_isar = false;
   std::vector<std::string> sets, runs;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -65,6 +73,7 @@ int run(int argc, char** argv) {
     else if (a == "--run" && i + 1 < argc) runs.push_back(argv[++i]);
     else if (a == "--known-start") known_start = true;
     else if (a == "--with-lidar") with_lidar = true;
+    else if (a == "--isar") with_isar = true;
     else {
       std::fprintf(stderr, "error: unknown argument '%s'\n", a.c_str());
       return 2;
@@ -72,24 +81,30 @@ int run(int argc, char** argv) {
   }
   tracking::RfidTrackingOptions o;
   tracking::FusionOptions fusion;
+  rfid::IsarOptions isar_options;
   {
-    const std::string ini = (fs::temp_directory_path() / "relock_rfid_bench_run.ini").string();
+    const std::string ini = (fs::temp_directory_path() / ("relock_rfid_bench_run_" + std::to_string(::getpid()) + ".ini")).string();
     std::FILE* f = std::fopen(ini.c_str(), "w");
     std::fclose(f);
     std::vector<core::IniSection> sec{core::IniSection("segment"), core::IniSection("window"), core::IniSection("global_start"),
-                                      core::IniSection("fusion")};
+                                      core::IniSection("fusion"), core::IniSection("isar")};
     o.segment.bind(sec[0]);
     o.window.bind(sec[1]);
     o.global.bind(sec[2]);
     fusion.bind(sec[3]);
+    isar_options.bind(sec[4]);
     core::load_ini_file(ini, runs, sec);
+    fs::remove(ini);
+    isar_options.validate("--run");
   }
   std::printf("scenario %s, %u seeds, %s start\n", scenario_path.c_str(), seeds, known_start ? "known" : "global");
   std::printf("%5s %9s %9s %9s %9s %9s %8s %8s %9s %7s %7s\n", "seed", "odo_m", "rfid_m", "rfid_yaw", "err_at_1m", "fix_at_m",
               "accept", "reject", "seg_ms", "glob_s", "x_rt");
   std::vector<double> odo_err, rfid_err, rfid_yaw, fix_err, seg_ms, glob_s, rt, lidar_err, fused_err;
+  std::vector<double> isar_err, isar_ate, isar_yaw, isar_rt, tags_isar, tags_truth, tags_odo, isar_lr, isar_hr;
   std::size_t fixes_ok = 0, fixes = 0, wrong = 0;
-  const std::string dir = (fs::temp_directory_path() / "relock_rfid_bench").string();
+  // Per process: two benches running at once must not simulate into one folder.
+  const std::string dir = (fs::temp_directory_path() / ("relock_rfid_bench_" + std::to_string(::getpid()))).string();
   for (unsigned seed = 1; seed <= seeds; ++seed) {
     auto args = sets;
     args.push_back("scenario.seed=" + std::to_string(seed));
@@ -103,6 +118,9 @@ int run(int argc, char** argv) {
     tracking::RfidTracker rfid(tags, mounts, o, start);
     tracking::OdometryTracker odo(truth.poses().front().pose);
     std::unique_ptr<tracking::ParticleFilterTracker> lidar, fused;
+    std::unique_ptr<tracking::IsarTracker> isar;
+    if (with_isar) isar = std::make_unique<tracking::IsarTracker>(tags, mounts, isar_options, o, start);
+    std::vector<core::RfidRead> reads;
     if (with_lidar) {
       const auto grid = io::load_occupancy_grid(out.gridmap).grid;
       lidar = std::make_unique<tracking::ParticleFilterTracker>("lidar", grid, tracking::FilterOptions{}, start);
@@ -115,6 +133,40 @@ int run(int argc, char** argv) {
       odo.process(e);
       rfid.process(e);
       if (lidar) lidar->process(e), fused->process(e);
+      if (isar) {
+        isar->process(e);
+        if (const auto* rf = std::get_if<io::RfidEvent>(&e)) reads.insert(reads.end(), rf->reads.begin(), rf->reads.end());
+      }
+    }
+    if (isar) {
+      isar->finish();
+      const auto ei = eval::trajectory_errors(isar->trajectory(), truth);
+      // Target tags from a trajectory: the mean error of the located ones.
+      const auto tag_error = [&](const core::Trajectory& tr) {
+        std::vector<double> err;
+        for (const auto& res : rfid::locate_tags(reads, tr, mounts, tags, rfid::TagLocalizationOptions{}))
+          if (res.tag.role == core::TagRole::kTarget && res.estimate.status != rfid::TagStatus::kNotLocated)
+            if (const auto er = rfid::position_error(res.tag, res.estimate.position)) err.push_back(*er);
+        return std::make_pair(mean(err), err.size());
+      };
+      const auto [ti, ni] = tag_error(isar->trajectory());
+      const auto [tt, nt] = tag_error(truth);
+      const auto [to, no] = tag_error(odo.trajectory());
+      const auto& ch = isar->isar().candidates()[isar->isar().chosen()];
+      const double xrt = out.duration_s / std::max(isar->report().seconds, 1e-9);
+      std::printf("        isar: mean %.4f after 1 m %.4f yaw %.2f deg, %zu of %zu steps matched, loop chose +-%.3f m +-%.1f deg "
+                  "(SAR reference error %.4f m); targets (%zu) from isar %.4f truth %.4f odometry %.4f (%zu, %zu); %.0fx real time\n",
+                  ei ? ei->ate_mean : NAN, ei && ei->ate_mean_after_1m ? *ei->ate_mean_after_1m : NAN,
+                  ei ? ei->yaw_rmse_deg : NAN, ch.steps.matched, ch.steps.steps, ch.length_range,
+                  ch.heading_range * 180 / M_PI, ch.sar_error_m, ni, ti, tt, to, nt, no, xrt);
+      if (ei) isar_ate.push_back(ei->ate_mean), isar_yaw.push_back(ei->yaw_rmse_deg);
+      if (ei && ei->ate_mean_after_1m) isar_err.push_back(*ei->ate_mean_after_1m);
+      if (std::isfinite(ti)) tags_isar.push_back(ti);
+      if (std::isfinite(tt)) tags_truth.push_back(tt);
+      if (std::isfinite(to)) tags_odo.push_back(to);
+      isar_rt.push_back(xrt);
+      isar_lr.push_back(ch.length_range);
+      isar_hr.push_back(ch.heading_range * 180 / M_PI);
     }
     const auto eo = eval::trajectory_errors(odo.trajectory(), truth);
     const auto er = eval::trajectory_errors(rfid.trajectory(), truth);
@@ -173,7 +225,13 @@ int run(int argc, char** argv) {
               mean(fix_err), "", "", "", mean(seg_ms), mean(glob_s), mean(rt));
   std::printf("error < 0.3 m after 1 m of travel: %zu of %u seeds (%zu wrong, %u without a fix by then)\n", fixes_ok, seeds, wrong,
               seeds - static_cast<unsigned>(fixes));
+  fs::remove_all(dir);
   std::printf("rfid / odometry mean error after 1 m: %.3f\n", mean(rfid_err) / mean(odo_err));
+  if (with_isar)
+    std::printf("isar: mean %.4f m, after 1 m %.4f m, yaw %.2f deg; targets from isar %.4f m, truth %.4f m, odometry %.4f m "
+                "(%zu, %zu, %zu seeds); loop's choice: +-%.4f m, +-%.2f deg on average; %.0fx real time\n",
+                mean(isar_ate), mean(isar_err), mean(isar_yaw), mean(tags_isar), mean(tags_truth), mean(tags_odo),
+                tags_isar.size(), tags_truth.size(), tags_odo.size(), mean(isar_lr), mean(isar_hr), mean(isar_rt));
   if (with_lidar)
     std::printf("mean after 1 m: lidar %.4f  rfid %.4f  fused %.4f   fused / lidar %.2f, fused / rfid %.2f\n", mean(lidar_err),
                 mean(rfid_err), mean(fused_err), mean(fused_err) / mean(lidar_err), mean(fused_err) / mean(rfid_err));

@@ -42,6 +42,7 @@ add_library(relock STATIC
   relock/rfid/fingerprint.cpp
   relock/rfid/global_start.cpp
   relock/rfid/holographic.cpp
+  relock/rfid/isar_sar.cpp
   relock/rfid/phase_relock.cpp
   relock/rfid/pose_fit.cpp
   relock/rfid/segment_pose_estimator.cpp
@@ -57,6 +58,7 @@ add_library(relock STATIC
   relock/sim/world.cpp
   relock/tracking/filter_options.cpp
   relock/tracking/fusion_options.cpp
+  relock/tracking/isar_tracker.cpp
   relock/tracking/odometry_tracker.cpp
   relock/tracking/particle_filter_tracker.cpp
   relock/tracking/rfid_tracker.cpp

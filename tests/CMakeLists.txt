@@ -23,6 +23,7 @@ add_executable(relock_tests
   eval/trajectory_metrics_test.cpp
   tracking/trackers_test.cpp
   tracking/rfid_tracker_test.cpp
+  tracking/isar_tracker_test.cpp
   tracking/fused_tracker_test.cpp
   app/cli_test.cpp
 )

@@ -185,6 +185,31 @@ TEST(Cli, RunWritesEveryOutputAndTracksLabDesks) {
   expect_one_error_line(out, "[filter] resampling");
   EXPECT_FALSE(relock::test::exists(d + "/bad"));
 }
+TEST(Cli, RunWithTheIsarTrackerWritesItsEntryTagsAndConfiguration) {
+  std::string out;
+  const std::string d = relock::test::temp_dir("cli_run_isar");
+  const std::string args = "run " RELOCK_SOURCE_DIR "/config/lab_o_run.ini --set 'trackers.enabled=odometry isar' "
+                           "--set 'input.initial_pose=2.5 0.9 0' --out ";
+  ASSERT_EQ(relock(args + d + "/out", out), 0) << out;
+  for (const char* f : {"trajectories/isar.tum", "tags_isar.csv", "images/tags_isar.png"})
+    EXPECT_TRUE(relock::test::exists(d + "/out/" + f)) << f;
+  std::ifstream js(d + "/out/summary.json");
+  const std::string summary((std::istreambuf_iterator<char>(js)), {});
+  for (const char* key : {"\"isar\": {", "\"followed_by_reason\"", "\"loop\"", "\"sar_reference_error_m\"", "\"isar_s\""})
+    EXPECT_NE(summary.find(key), std::string::npos) << key << "\n" << summary;
+  std::ifstream ini(d + "/out/config.ini");
+  const std::string config((std::istreambuf_iterator<char>(ini)), {});
+  EXPECT_NE(config.find("[isar]"), std::string::npos);
+  EXPECT_NE(config.find("heading_ranges_deg = 4 8 16"), std::string::npos) << config;
+  // The effective configuration runs again to the same figures.
+  ASSERT_EQ(relock("run " + d + "/out/config.ini --out " + d + "/again", out), 0) << out;
+  std::ifstream a(d + "/out/metrics.csv"), b(d + "/again/metrics.csv");
+  EXPECT_EQ(std::string((std::istreambuf_iterator<char>(a)), {}), std::string((std::istreambuf_iterator<char>(b)), {}));
+  EXPECT_NE(relock(args + d + "/bad --set isar.heading_cells=10", out), 0);
+  expect_one_error_line(out, "[isar] heading_cells must be odd");
+  EXPECT_FALSE(relock::test::exists(d + "/bad"));
+}
+
 TEST(Cli, MapBuildsTheLabDesksRoomFromItsRun) {
   std::string out;
   const std::string d = relock::test::temp_dir("cli_map");

@@ -59,6 +59,20 @@ TEST(RunOptions, RfidSectionsSaveAndLoadSymmetrically) {
   EXPECT_DOUBLE_EQ(b.rfid.segment.fit.read_correlation_m, a.rfid.segment.fit.read_correlation_m);
 }
 
+TEST(RunOptions, IsarSectionSavesAndLoadsSymmetrically) {
+  RunOptions a = RunOptions::load(demo(), {"isar.step_m=0.2", "isar.heading_ranges_deg=3 6", "isar.prior=constant_velocity",
+                                           "trackers.enabled=odometry isar"});
+  const std::string saved = test::temp_dir("run_options_isar") + "/config.ini";
+  a.save(saved);
+  const RunOptions b = RunOptions::load(saved);
+  EXPECT_DOUBLE_EQ(b.isar.step_m, 0.2);
+  ASSERT_EQ(b.isar.heading_ranges().size(), 2u);
+  EXPECT_NEAR(b.isar.heading_ranges()[1], 6 * M_PI / 180, 1e-12);
+  EXPECT_EQ(b.isar.length_ranges(), a.isar.length_ranges());
+  EXPECT_EQ(b.isar.prior, "constant_velocity");
+  EXPECT_EQ(b.trackers.enabled, (std::vector<std::string>{"odometry", "isar"}));
+}
+
 std::string error_of(const std::string& path, const std::vector<std::string>& sets = {}) {
   try {
     RunOptions::load(path, sets);
@@ -96,6 +110,9 @@ TEST(RunOptions, BadInputNamesTheKey) {
   EXPECT_NE(error_of(cfg("m.ini", "[global_start]\np_detect = 2\n")).find("[global_start] need 0 < p_false"),
             std::string::npos);
   EXPECT_NE(error_of(cfg("n.ini", "[segment]\nlength = 1\n")).find("[segment] unknown key 'length'"), std::string::npos);
+  EXPECT_NE(error_of(cfg("o.ini", "[isar]\nlength_cells = 4\n")).find("[isar] length_cells must be odd"), std::string::npos);
+  EXPECT_NE(error_of(cfg("p.ini", "[isar]\nlength_ranges_m = 0.01 x\n")).find("[isar] length_ranges_m: 'x' is not a number"),
+            std::string::npos);
 }
 
 TEST(RunOptions, InitialPoseParses) {

@@ -2,6 +2,7 @@
 
 #include <mrpt/maps/COccupancyGridMap2D.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <map>
 
@@ -22,6 +23,15 @@ Recording load_recording(const std::string& base, const std::string& map) {
   r.mounts = io::read_antennas_ini(base + ".antennas.ini");
   if (!map.empty()) r.grid = io::load_occupancy_grid(map).grid;
   return r;
+}
+
+void drop_rfid_between(Recording& r, double t0, double t1) {
+  r.events.erase(std::remove_if(r.events.begin(), r.events.end(),
+                                [&](const io::RawlogEvent& e) {
+                                  return std::holds_alternative<io::RfidEvent>(e) && io::event_time(e) > t0 &&
+                                         io::event_time(e) < t1;
+                                }),
+                 r.events.end());
 }
 
 const Recording& bundled_recording(const std::string& name) {

@@ -29,6 +29,9 @@ struct Recording {
 /// `<base>.rawlog`, `.gt.tum`, `.tags.csv`, `.antennas.ini`, and `map` when given.
 Recording load_recording(const std::string& base, const std::string& map = {});
 
+/// Removes the RFID events strictly between t0 and t1 (a reader gone silent).
+void drop_rfid_between(Recording& r, double t0, double t1);
+
 /// A bundled recording (rawlogs/NAME, maps/NAME.gridmap.gz), loaded once per process.
 const Recording& bundled_recording(const std::string& name);
 

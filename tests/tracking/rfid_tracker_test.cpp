@@ -104,12 +104,7 @@ TEST(RfidTracker, RfidSilentFor30sTheTrackGoesOnByOdometryAndRelocks) {
   const Recording& clean = bundled("lab_desks");
   Recording r = clean;
   const double t0 = r.truth.start_time() + 40, t1 = t0 + 30;
-  r.events.erase(std::remove_if(r.events.begin(), r.events.end(),
-                                [&](const io::RawlogEvent& e) {
-                                  return std::holds_alternative<io::RfidEvent>(e) && io::event_time(e) > t0 &&
-                                         io::event_time(e) < t1;
-                                }),
-                 r.events.end());
+  test::drop_rfid_between(r, t0, t1);
   const auto t = track(r, true);
   EXPECT_GT(rejected(*t, "too few reference reads in the segment"), 5u);
   const auto e = eval::trajectory_errors(t->trajectory(), r.truth);

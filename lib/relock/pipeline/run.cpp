@@ -24,6 +24,7 @@
 #include "relock/report/line_plot.h"
 #include "relock/report/map_canvas.h"
 #include "relock/rfid/tag_localization.h"
+#include "relock/tracking/isar_tracker.h"
 #include "relock/tracking/odometry_tracker.h"
 #include "relock/tracking/particle_filter_tracker.h"
 #include "relock/tracking/rfid_tracker.h"
@@ -34,7 +35,7 @@ using Json = nlohmann::ordered_json;
 
 namespace {
 
-const char* const kTrackerOrder[] = {"odometry", "lidar", "rfid", "fused"};
+const char* const kTrackerOrder[] = {"odometry", "lidar", "rfid", "isar", "fused"};
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
@@ -76,6 +77,7 @@ Inputs read_inputs(const RunOptions& o, const std::function<void(const std::stri
 struct Trackers {
   std::vector<std::unique_ptr<tracking::Tracker>> all;
   const tracking::RfidTracker* rfid = nullptr;
+  const tracking::IsarTracker* isar = nullptr;
   const tracking::ParticleFilterTracker* fused = nullptr;
   const tracking::Tracker* find(const std::string& name) const {
     for (const auto& t : all)
@@ -108,6 +110,12 @@ Trackers make_trackers(const RunOptions& o, const Inputs& in, const std::functio
     auto rfid = std::make_unique<tracking::RfidTracker>(*in.tags, in.mounts, o.rfid, in.start);
     tr.rfid = rfid.get();
     tr.all.push_back(std::move(rfid));
+  }
+  if (enabled(o, "isar")) {
+    need_references("isar");
+    auto isar = std::make_unique<tracking::IsarTracker>(*in.tags, in.mounts, o.isar, o.rfid, in.start);
+    tr.isar = isar.get();
+    tr.all.push_back(std::move(isar));
   }
   if (enabled(o, "fused")) {
     if (!in.grid) throw Error("[input] map is required by the fused tracker");
@@ -150,6 +158,7 @@ Recording track(const RunOptions& o, Trackers& trackers, const RunCallbacks& cb,
     // The reader's position in the file is not exposed; ~60 bytes per event is typical.
     if (cb.progress && ++n % 200 == 0) cb.progress(std::min(1.0, static_cast<double>(n) / (size / 60.0 + 1)));
   }
+  for (auto& tr : trackers.all) tr->finish();
   if (cb.progress) cb.progress(1.0);
   if (reader.stats().time_regressions)
     warn(std::to_string(reader.stats().time_regressions) + " events older than the previous one of their sensor");
@@ -175,6 +184,40 @@ Json segments_json(const rfid::EstimatorCounts& c) {
   j["reads_unknown_epc"] = c.reads_unknown_epc;
   j["reads_target"] = c.reads_target;
   j["reads_unplaced"] = c.reads_unplaced;
+  return j;
+}
+
+// The ISAR-SAR tracker's own figures: its steps, its reads and the loop's candidates.
+Json isar_json(const tracking::IsarTracker& t) {
+  const auto& isar = t.isar();
+  const auto& chosen = isar.candidates()[isar.chosen()];
+  Json j, followed = Json::object(), reads, loop = Json::array();
+  std::size_t n_followed = 0;
+  for (const auto& [why, count] : chosen.steps.followed) followed[why] = count, n_followed += count;
+  j["steps"] = chosen.steps.steps;
+  j["matched"] = chosen.steps.matched;
+  j["followed_odometry"] = n_followed;
+  j["followed_by_reason"] = followed;
+  const auto& r = isar.read_counts();
+  reads["used"] = r.used;
+  reads["unknown_epc"] = r.unknown_epc;
+  reads["target"] = r.target;
+  reads["unplaced"] = r.unplaced;
+  reads["before_start"] = r.before_start;
+  reads["late"] = r.late;
+  j["reads"] = reads;
+  for (const auto& c : isar.candidates()) {
+    Json e;
+    e["length_range_m"] = c.length_range;
+    e["heading_range_deg"] = c.heading_range * 180.0 / M_PI;
+    e["matched"] = c.steps.matched;
+    e["references_located"] = c.references_located;
+    e["sar_reference_error_m"] = number(c.sar_error_m);
+    e["chosen"] = c.chosen;
+    loop.push_back(e);
+  }
+  j["loop"] = loop;
+  j["global_start"] = t.global_start() ? segments_json(*t.global_start()) : Json(nullptr);
   return j;
 }
 
@@ -220,6 +263,7 @@ Scores score_trackers(const Trackers& trackers, const Inputs& in, const fs::path
     j["relocalizations"] = tr->report().relocalizations;
     j["seconds"] = tr->report().seconds;
     if (trackers.rfid == tr) j["segments"] = segments_json(trackers.rfid->counts());
+    if (trackers.isar == tr) j["isar"] = isar_json(*trackers.isar);
     if (trackers.fused == tr) {
       const auto& f = *trackers.fused->fusion_counts();
       Json poses;
@@ -242,6 +286,7 @@ report::Color tracker_color(const std::string& name) {
   if (name == "odometry") return {120, 120, 120};
   if (name == "lidar") return {20, 90, 220};
   if (name == "rfid") return {230, 120, 0};
+  if (name == "isar") return {0, 160, 160};
   return {150, 30, 170};  // fused
 }
 

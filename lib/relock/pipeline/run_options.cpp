@@ -12,7 +12,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::vector<std::string> kTrackers{"odometry", "lidar", "rfid", "fused"};
+const std::vector<std::string> kTrackers{"odometry", "lidar", "rfid", "isar", "fused"};
 const std::vector<std::string> kTagMethods{"relock", "holographic", "fingerprint"};
 
 std::string join(const std::vector<std::string>& v) {
@@ -26,7 +26,7 @@ std::vector<core::IniSection> sections_of(RunOptions& o) {
                                   core::IniSection("filter"),  core::IniSection("segment"),
                                   core::IniSection("window"),  core::IniSection("global_start"),
                                   core::IniSection("fusion"),  core::IniSection("tags"),
-                                  core::IniSection("correction")};
+                                  core::IniSection("correction"), core::IniSection("isar")};
   o.input.bind(s[0]);
   o.trackers.bind(s[1]);
   o.filter.bind(s[2]);
@@ -36,6 +36,7 @@ std::vector<core::IniSection> sections_of(RunOptions& o) {
   o.fusion.bind(s[6]);
   o.tags.bind(s[7]);
   o.correction.bind(s[8]);
+  o.isar.bind(s[9]);
   return s;
 }
 
@@ -84,7 +85,7 @@ void InputOptions::validate(const std::string& source) const {
 }
 
 void TrackerOptions::bind(core::IniSection& s) {
-  s.add("enabled", enabled, "any of: odometry lidar rfid fused");
+  s.add("enabled", enabled, "any of: odometry lidar rfid isar fused");
 }
 
 void TrackerOptions::validate(const std::string& source) const {
@@ -113,6 +114,7 @@ void RunOptions::validate(const std::string& source) const {
   fusion.validate(source);
   tags.validate(source);
   correction.validate(source);
+  isar.validate(source);
 }
 
 RunOptions RunOptions::load(const std::string& path, const std::vector<std::string>& overrides) {

@@ -7,6 +7,7 @@
 #include "relock/core/pose.h"
 #include "relock/correction/drift_correction.h"
 #include "relock/tracking/filter_options.h"
+#include "relock/rfid/isar_sar.h"
 #include "relock/tracking/fusion_options.h"
 #include "relock/tracking/rfid_tracker.h"
 
@@ -50,6 +51,7 @@ struct RunOptions {
   tracking::FilterOptions filter;
   tracking::RfidTrackingOptions rfid;  // [segment], [window], [global_start]
   tracking::FusionOptions fusion;      // [fusion]
+  rfid::IsarOptions isar;              // [isar]
   TagOptions tags;
   correction::CorrectionOptions correction;  // [correction]
 

@@ -15,11 +15,7 @@ void RfidTracker::process(const io::RawlogEvent& event) {
     estimator_.add_reads(r->reads);
   } else if (const auto* o = std::get_if<io::OdometryEvent>(&event)) {
     const double t = o->sample.t;
-    if (!(t > last_odo_t_)) {
-      report_.warnings["odometry time not increasing"]++;
-    } else {
-      if (last_odo_t_ > -1e300 && t - last_odo_t_ > 1.0) report_.warnings["odometry time jumps over 1 s"]++;
-      last_odo_t_ = t;
+    if (odometry_time_advances(t, last_odo_t_, report_)) {
       if (auto e = estimator_.add_odometry(t, o->sample.pose)) {
         if (e->accepted) ++report_.updates;
         if (e->global && e->accepted) {

@@ -1,0 +1,386 @@
+#include "relock/rfid/isar_sar.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "relock/core/error.h"
+#include "relock/rfid/holographic.h"
+#include "relock/rfid/phase_model.h"
+#include "relock/rfid/tag_reads.h"
+
+namespace relock::rfid {
+
+namespace {
+
+std::vector<double> parse_list(const std::vector<std::string>& words, double scale) {
+  std::vector<double> out;
+  for (const auto& w : words) out.push_back(scale * core::parse_double(w));
+  return out;
+}
+
+}  // namespace
+
+void IsarOptions::bind(core::IniSection& s) {
+  s.add("step_m", step_m, "antenna travel per ISAR step")
+      .add("length_ranges_m", length_ranges_m,
+           "the ISAR-SAR loop's step-length ranges: half-widths of [l_min, l_max] around the step's centre, m")
+      .add("heading_ranges_deg", heading_ranges_deg,
+           "the loop's heading ranges: half-widths of [theta_min, theta_max]; every pair with the lengths is one trajectory")
+      .add("length_cells", length_cells, "hypotheses across [l_min, l_max] (odd)")
+      .add("heading_cells", heading_cells, "hypotheses across [theta_min, theta_max] (odd)")
+      .add("prior", prior,
+           "odometry (the odometry's step as centre and Gaussian prior, [segment] odometry_std_*) | "
+           "constant_velocity (the previous move as centre, no prior, as published)")
+      .add("reference", reference,
+           "each link's phase reference: running (circular mean of its reads so far) | first (its first read, as published)")
+      .add("phase_std_rad", phase_std, "phase noise: the weight of one read against the odometry prior")
+      .add("min_reads", min_reads, "scored reads in a step; fewer: the step follows its centre")
+      .add("min_match", min_match, "mean cos of the best move's phase residuals; below: the step follows its centre")
+      .add("sar_radius_m", sar_radius_m, "SAR search around each reference tag's surveyed position")
+      .add("sar_spacing_m", sar_spacing_m, "SAR grid spacing (after a pass at 3x)")
+      .add("sar_min_reads", sar_min_reads, "reads of a reference tag for its SAR position")
+      .add("heading_baseline_m", heading_baseline_m,
+           "odometry prior: the robot's heading from the estimated track's chord over this much travel")
+      .add("max_read_delay_s", max_read_delay_s,
+           "a step is solved once the odometry is this far past its end, so that late-reported reads fall in it");
+}
+
+void IsarOptions::validate(const std::string& source) const {
+  const auto positive = [&](const char* key, double v) { core::require_positive(source, "isar", key, v); };
+  positive("step_m", step_m);
+  positive("phase_std_rad", phase_std);
+  positive("sar_radius_m", sar_radius_m);
+  positive("sar_spacing_m", sar_spacing_m);
+  positive("heading_baseline_m", heading_baseline_m);
+  const auto list = [&](const char* key, const std::vector<std::string>& words) {
+    if (words.empty()) throw Error(source + ": [isar] " + key + " is empty");
+    for (const auto& w : words) {
+      double v = 0;
+      try {
+        v = core::parse_double(w);
+      } catch (const std::invalid_argument&) {
+        throw Error(source + ": [isar] " + key + ": '" + w + "' is not a number");
+      }
+      if (!(v > 0)) throw Error(source + ": [isar] " + key + ": '" + w + "' must be > 0");
+    }
+  };
+  list("length_ranges_m", length_ranges_m);
+  list("heading_ranges_deg", heading_ranges_deg);
+  if (length_cells < 1 || length_cells % 2 == 0) throw Error(source + ": [isar] length_cells must be odd");
+  if (heading_cells < 1 || heading_cells % 2 == 0) throw Error(source + ": [isar] heading_cells must be odd");
+  if (prior != "odometry" && prior != "constant_velocity")
+    throw Error(source + ": [isar] prior: '" + prior + "' is not odometry or constant_velocity");
+  if (reference != "running" && reference != "first")
+    throw Error(source + ": [isar] reference: '" + reference + "' is not running or first");
+  if (min_reads < 1) throw Error(source + ": [isar] min_reads must be >= 1");
+  if (!(min_match >= -1 && min_match < 1)) throw Error(source + ": [isar] min_match must be in [-1, 1)");
+  if (sar_min_reads < 1) throw Error(source + ": [isar] sar_min_reads must be >= 1");
+  if (!(max_read_delay_s >= 0)) throw Error(source + ": [isar] max_read_delay_s must be >= 0");
+}
+
+std::vector<double> IsarOptions::length_ranges() const { return parse_list(length_ranges_m, 1.0); }
+std::vector<double> IsarOptions::heading_ranges() const { return parse_list(heading_ranges_deg, M_PI / 180); }
+
+IsarSar::IsarSar(const core::TagMap& tags, core::AntennaMounts mounts, IsarOptions options, OdometryNoise noise)
+    : mounts_(std::move(mounts)), o_(std::move(options)), noise_(noise) {
+  for (const auto& t : tags.tags()) {
+    roles_[t.epc] = t.role;
+    if (t.role != core::TagRole::kReference) continue;
+    reference_index_[t.epc] = static_cast<int>(references_.size());
+    references_.emplace_back(*t.x, *t.y, t.z.value_or(0.0));
+  }
+  length_ranges_ = o_.length_ranges();
+  heading_ranges_ = o_.heading_ranges();
+  for (double l : length_ranges_)
+    for (double h : heading_ranges_) {
+      IsarCandidate c;
+      c.length_range = l;
+      c.heading_range = h;
+      candidates_.push_back(c);
+    }
+  tracks_.resize(candidates_.size());
+  trajectories_.resize(candidates_.size());
+  candidates_[0].chosen = true;
+}
+
+void IsarSar::add_reads(const std::vector<core::RfidRead>& reads) {
+  for (const auto& r : reads) {
+    const auto role = roles_.find(r.epc);
+    if (role == roles_.end()) {
+      ++reads_count_.unknown_epc;
+    } else if (role->second != core::TagRole::kReference) {
+      ++reads_count_.target;
+    } else {
+      pending_.push_back(r);
+    }
+  }
+}
+
+void IsarSar::start(double t, const core::Pose2D& odometry, const core::Pose2D& pose) {
+  if (started_) return;
+  started_ = true;
+  start_t_ = t;
+  samples_.push_back({t, odometry, 0.0});
+  history_.push_back(samples_.back());
+  for (auto& tr : trajectories_) tr.push_back({t, pose});
+}
+
+void IsarSar::add_odometry(double t, const core::Pose2D& odometry) {
+  if (!started_ || finished_ || !(t > samples_.back().t)) return;
+  const Sample& prev = samples_.back();
+  const core::Pose2D inc = core::relative(odometry, prev.odometry);
+  double reach = 0.0;  // the farthest antenna from the robot's centre sets the travel of a turn
+  for (const auto& m : mounts_) reach = std::max(reach, std::hypot(m.x, m.y));
+  samples_.push_back({t, odometry, prev.travel + std::hypot(inc.x, inc.y) + reach * std::abs(inc.yaw)});
+  history_.push_back(samples_.back());
+  if (step_end_ < 0) find_step_end();
+  while (step_end_ >= 0 && t - samples_[step_end_].t >= o_.max_read_delay_s) close_step(static_cast<std::size_t>(step_end_));
+}
+
+void IsarSar::find_step_end() {
+  step_end_ = -1;
+  for (std::size_t s = 1; s < samples_.size(); ++s)
+    if (samples_[s].travel - samples_.front().travel >= o_.step_m) {
+      step_end_ = static_cast<long>(s);
+      return;
+    }
+}
+
+void IsarSar::close_step(std::size_t end) {
+  const Sample& first = samples_.front();
+  const Sample& last = samples_[end];
+  // The step's reads: reference reads up to its end, placed by time between
+  // its samples. Earlier ones came after their step was solved.
+  std::stable_sort(pending_.begin(), pending_.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  std::vector<StepRead> reads;
+  std::vector<core::Pose2D> rel_reads;
+  std::size_t used = 0;
+  std::size_t s = 0;
+  for (; used < pending_.size() && pending_[used].t <= last.t; ++used) {
+    const auto& r = pending_[used];
+    int antenna = -1;
+    for (std::size_t a = 0; a < mounts_.size(); ++a)
+      if (mounts_[a].port == r.antenna) antenna = static_cast<int>(a);
+    if (antenna < 0) {
+      ++reads_count_.unplaced;
+      continue;
+    }
+    if (r.t <= start_t_) {
+      ++reads_count_.before_start;
+      continue;
+    }
+    sar_reads_.push_back(r);
+    if (r.t <= first.t) {
+      ++reads_count_.late;
+      continue;
+    }
+    while (s + 1 < end && samples_[s + 1].t < r.t) ++s;
+    const Sample &a = samples_[s], &b = samples_[s + 1];
+    const double f = std::clamp((r.t - a.t) / (b.t - a.t), 0.0, 1.0);
+    const core::Pose2D ra = core::relative(a.odometry, first.odometry), rb = core::relative(b.odometry, first.odometry);
+    rel_reads.push_back({ra.x + f * (rb.x - ra.x), ra.y + f * (rb.y - ra.y), ra.yaw + f * core::wrap_to_pi(rb.yaw - ra.yaw)});
+    const auto key = std::make_tuple(reference_index_.at(r.epc), antenna, r.freq);
+    auto it = link_index_.find(key);
+    if (it == link_index_.end()) {
+      it = link_index_.emplace(key, static_cast<int>(link_index_.size())).first;
+      for (auto& tr : tracks_) tr.reference.emplace_back(0.0, 0.0);
+    }
+    reads.push_back({it->second, reference_index_.at(r.epc), antenna, 4.0 * M_PI / wavelength(r.freq), r.phase, r.t});
+    ++reads_count_.used;
+  }
+  pending_.erase(pending_.begin(), pending_.begin() + static_cast<long>(used));
+  std::vector<core::Pose2D> rel_samples;
+  for (std::size_t k = 0; k <= end; ++k) rel_samples.push_back(core::relative(samples_[k].odometry, first.odometry));
+  const core::Pose2D odometry_step = rel_samples.back();
+  if (o_.prior == "constant_velocity") {
+    // As published: the antenna moves straight at a steady pace within the
+    // step, whatever the odometry says (only its timing closes the step).
+    const double span = last.t - first.t;
+    for (std::size_t k = 0; k <= end; ++k) rel_samples[k] = {(samples_[k].t - first.t) / span, 0.0, 0.0};
+    for (std::size_t k = 0; k < reads.size(); ++k) rel_reads[k] = {(reads[k].t - first.t) / span, 0.0, 0.0};
+  }
+  const double travel = last.travel - first.travel;
+  for (std::size_t k = 0; k < tracks_.size(); ++k) solve_step(k, reads, rel_samples, rel_reads, odometry_step, travel);
+  // Keep the step's last sample: it starts the next step.
+  samples_.erase(samples_.begin(), samples_.begin() + static_cast<long>(end));
+  find_step_end();
+}
+
+void IsarSar::solve_step(std::size_t k, const std::vector<StepRead>& reads, const std::vector<core::Pose2D>& rel_samples,
+                         const std::vector<core::Pose2D>& rel_reads, const core::Pose2D& inc, double travel) {
+  Track& track = tracks_[k];
+  IsarCandidate& cand = candidates_[k];
+  core::Trajectory& traj = trajectories_[k];
+  const core::Pose2D p0 = traj.poses().back().pose;
+  const bool odometry_prior = o_.prior == "odometry";
+  // The step's centre and the frame its shape turns in: a move of length l
+  // and heading theta is the shape scaled to l and turned so that its chord
+  // points along theta.
+  double base_yaw, length0, unit;
+  const double duration = samples_[rel_samples.size() - 1].t - samples_[0].t;
+  if (odometry_prior) {
+    unit = std::hypot(inc.x, inc.y);
+    base_yaw = p0.yaw;
+    length0 = unit;
+  } else {
+    unit = 1.0;
+    const double odo_heading = p0.yaw + std::atan2(inc.y, inc.x);
+    base_yaw = track.last_speed >= 0 ? track.last_heading : odo_heading;
+    length0 = track.last_speed >= 0 ? track.last_speed * duration : std::hypot(inc.x, inc.y);
+  }
+  const bool scalable = unit > 1e-4;  // a turn in place has no length to vary
+  const unsigned nl = scalable ? o_.length_cells : 1, nh = o_.heading_cells;
+  const double dl = nl > 1 ? 2.0 * cand.length_range / (nl - 1) : 0.0;
+  const double dh = nh > 1 ? 2.0 * cand.heading_range / (nh - 1) : 0.0;
+  const double ds = std::max(travel, 1e-3);
+  const double sl = noise_.std_xy * std::sqrt(ds), sh = noise_.std_yaw * std::sqrt(ds);
+  const double w = 1.0 / (o_.phase_std * o_.phase_std);
+
+  // The reads that can be scored: those of links with a phase reference.
+  std::vector<double> ref_angle(track.reference.size());
+  for (std::size_t l = 0; l < ref_angle.size(); ++l) ref_angle[l] = std::arg(track.reference[l]);
+  std::vector<std::size_t> scored;
+  for (std::size_t i = 0; i < reads.size(); ++i)
+    if (std::abs(track.reference[reads[i].link]) > 0) scored.push_back(i);
+
+  struct Move {
+    double length, dyaw;
+  };
+  const auto antenna_at = [&](const Move& m, std::size_t i, double& ax, double& ay) {
+    const double yaw0 = base_yaw + m.dyaw, c0 = std::cos(yaw0), s0 = std::sin(yaw0);
+    const double scale = scalable ? m.length / unit : 1.0;
+    const core::Pose2D& r = rel_reads[i];
+    const double rx = p0.x + scale * (c0 * r.x - s0 * r.y), ry = p0.y + scale * (s0 * r.x + c0 * r.y);
+    // The robot's heading: the dead-reckoned one (odometry), or the move's (constant velocity).
+    const double yaw = (odometry_prior ? p0.yaw : yaw0) + r.yaw;
+    const auto& mount = mounts_[reads[i].antenna];
+    ax = rx + std::cos(yaw) * mount.x - std::sin(yaw) * mount.y;
+    ay = ry + std::sin(yaw) * mount.x + std::cos(yaw) * mount.y;
+  };
+  const auto residual = [&](const Move& m, std::size_t i) {
+    double ax, ay;
+    antenna_at(m, i, ax, ay);
+    const StepRead& r = reads[i];
+    const Eigen::Vector3d& t = references_[r.reference];
+    const double dz = mounts_[r.antenna].z - t.z();
+    const double d = std::sqrt((ax - t.x()) * (ax - t.x()) + (ay - t.y()) * (ay - t.y()) + dz * dz);
+    return r.phase - r.wavenumber * d;
+  };
+
+  const Move centre{length0, 0.0};
+  Move best = centre;
+  std::string followed;
+  if (scored.size() < o_.min_reads) {
+    followed = "too few reference reads";
+  } else {
+    double best_objective = -INFINITY, best_sum = 0;
+    for (unsigned j = 0; j < nl; ++j)
+      for (unsigned h = 0; h < nh; ++h) {
+        const Move m{std::max(0.0, length0 + (static_cast<double>(j) - (nl - 1) / 2.0) * dl),
+                     (static_cast<double>(h) - (nh - 1) / 2.0) * dh};
+        double sum = 0;
+        for (std::size_t i : scored) sum += std::cos(residual(m, i) - ref_angle[reads[i].link]);
+        double objective = w * sum;
+        if (odometry_prior)
+          objective -= 0.5 * ((m.length - length0) / sl) * ((m.length - length0) / sl) + 0.5 * (m.dyaw / sh) * (m.dyaw / sh);
+        if (objective > best_objective) best_objective = objective, best_sum = sum, best = m;
+      }
+    if (!(best_sum / static_cast<double>(scored.size()) >= o_.min_match)) {
+      followed = "matching score too low";
+      best = centre;
+    }
+  }
+  ++cand.steps.steps;
+  if (followed.empty()) {
+    ++cand.steps.matched;
+  } else {
+    ++cand.steps.followed[followed];
+  }
+
+  // The step's samples placed by the chosen move.
+  const double yaw0 = base_yaw + best.dyaw, c0 = std::cos(yaw0), s0 = std::sin(yaw0);
+  const double scale = scalable ? best.length / unit : 1.0;
+  for (std::size_t j = 1; j < rel_samples.size(); ++j) {
+    const core::Pose2D& r = rel_samples[j];
+    traj.push_back({samples_[j].t, {p0.x + scale * (c0 * r.x - s0 * r.y), p0.y + scale * (s0 * r.x + c0 * r.y),
+                                    core::wrap_to_pi((odometry_prior ? p0.yaw : yaw0) + r.yaw)}});
+  }
+  // The links' phase references from the reads as now placed.
+  const bool running = o_.reference == "running";
+  for (std::size_t i = 0; i < reads.size(); ++i) {
+    auto& ref = track.reference[reads[i].link];
+    if (running || std::abs(ref) == 0) ref += std::polar(1.0, residual(best, i));
+  }
+  track.last_speed = duration > 0 ? best.length / duration : 0.0;
+  track.last_heading = yaw0;
+  if (odometry_prior && followed.empty()) correct_heading(k);
+}
+
+void IsarSar::correct_heading(std::size_t k) {
+  // The robot's heading from the track: the chord of the estimated
+  // positions over the last heading_baseline_m, less the angle the
+  // odometry's chord makes with the robot over the same samples. A lateral
+  // error e over a baseline B tilts it by e / B only, where turning each
+  // step's move would tilt it by e / step.
+  core::Trajectory& traj = trajectories_[k];
+  const std::size_t n = traj.size() - 1;
+  std::size_t j = n;
+  while (j > 0 && history_[n].travel - history_[j].travel < o_.heading_baseline_m) --j;
+  if (history_[n].travel - history_[j].travel < o_.heading_baseline_m) return;
+  const core::Pose2D odo = core::relative(history_[n].odometry, history_[j].odometry);
+  if (std::hypot(odo.x, odo.y) < 0.5 * o_.heading_baseline_m) return;  // mostly turning: no chord to trust
+  const core::Pose2D& a = traj.poses()[j].pose;
+  const core::Pose2D& b = traj.poses()[n].pose;
+  const double yaw_j = std::atan2(b.y - a.y, b.x - a.x) - std::atan2(odo.y, odo.x);
+  traj.replace_back({b.x, b.y, core::wrap_to_pi(yaw_j + odo.yaw)});
+}
+
+void IsarSar::finish() {
+  if (finished_ || !started_) return;
+  while (step_end_ >= 0) close_step(static_cast<std::size_t>(step_end_));
+  if (samples_.size() > 1) close_step(samples_.size() - 1);
+  finished_ = true;
+  // The ISAR-SAR loop: the reference tags SAR-localized from each
+  // trajectory, around their surveys; the trajectory whose references land
+  // nearest wins.
+  HolographicOptions ho;
+  ho.spacing = o_.sar_spacing_m;
+  ho.refine = true;
+  ho.coarse = 3.0 * o_.sar_spacing_m;
+  ho.min_reads = o_.sar_min_reads;
+  const Holographic sar(ho);
+  std::vector<std::string> epcs(references_.size());
+  for (const auto& [epc, i] : reference_index_) epcs[i] = epc;
+  double best = INFINITY;
+  for (std::size_t k = 0; k < candidates_.size(); ++k) {
+    IsarCandidate& c = candidates_[k];
+    c.chosen = false;
+    c.references_located = 0;
+    double sum = 0;
+    std::size_t n = 0;
+    if (trajectories_[k].size() >= 2) {
+      const auto per_tag = assemble_tag_reads(sar_reads_, trajectories_[k], mounts_);
+      for (std::size_t r = 0; r < references_.size(); ++r) {
+        const auto it = per_tag.find(epcs[r]);
+        if (it == per_tag.end()) continue;
+        const Eigen::Vector3d& p = references_[r];
+        const SearchRegion region{p.x() - o_.sar_radius_m, p.y() - o_.sar_radius_m, p.x() + o_.sar_radius_m,
+                                  p.y() + o_.sar_radius_m};
+        const TagEstimate e = sar.locate(it->second, p.z(), region);
+        ++n;
+        if (e.status == TagStatus::kNotLocated) {
+          sum += o_.sar_radius_m;
+          continue;
+        }
+        ++c.references_located;
+        sum += std::hypot(e.position.x() - p.x(), e.position.y() - p.y());
+      }
+    }
+    c.sar_error_m = n ? sum / static_cast<double>(n) : INFINITY;
+    if (c.sar_error_m < best) best = c.sar_error_m, chosen_ = k;
+  }
+  candidates_[chosen_].chosen = true;
+}
+
+}  // namespace relock::rfid

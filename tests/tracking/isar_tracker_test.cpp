@@ -1,0 +1,224 @@
+// ISAR-SAR RFID-only tracking on simulated runs with known truth: a
+// noiseless known-answer pass, noisy runs, and the faults it must survive.
+#include "relock/tracking/isar_tracker.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "relock/core/error.h"
+#include "relock/eval/trajectory_metrics.h"
+#include "relock/rfid/tag_localization.h"
+#include "relock/sim/simulator.h"
+#include "relock/tracking/odometry_tracker.h"
+#include "test_util.h"
+#include "tracking/recording.h"
+
+namespace relock::tracking {
+namespace {
+
+using test::Recording;
+
+std::unique_ptr<IsarTracker> track(const Recording& r, bool known_start, const rfid::IsarOptions& o = {}) {
+  std::optional<core::Pose2D> start;
+  if (known_start) start = r.truth.poses().front().pose;
+  auto t = std::make_unique<IsarTracker>(r.tags, r.mounts, o, RfidTrackingOptions{}, start);
+  for (const auto& e : r.events) t->process(e);
+  t->finish();
+  return t;
+}
+
+Recording simulate(const std::string& config, const std::vector<std::string>& set, const std::string& name) {
+  const sim::Scenario s = sim::Scenario::load(std::string(RELOCK_SOURCE_DIR) + "/config/" + config, set);
+  const auto out = sim::simulate(s, test::temp_dir(name));
+  return test::load_recording(out.rawlog.substr(0, out.rawlog.size() - 7));
+}
+
+std::size_t followed(const IsarTracker& t, const std::string& reason) {
+  const auto& steps = t.isar().candidates()[t.isar().chosen()].steps;
+  const auto it = steps.followed.find(reason);
+  return it == steps.followed.end() ? 0 : it->second;
+}
+
+// The largest error over the estimate's poses (against the truth at their times).
+double max_error(const core::Trajectory& est, const core::Trajectory& truth, double t0 = -1e300, double t1 = 1e300) {
+  double worst = 0;
+  for (const auto& p : est.poses()) {
+    if (p.t < t0 || p.t > t1) continue;
+    const auto q = truth.interpolate(p.t);
+    if (q) worst = std::max(worst, std::hypot(p.pose.x - q->x, p.pose.y - q->y));
+  }
+  return worst;
+}
+
+std::vector<core::RfidRead> all_reads(const Recording& r) {
+  std::vector<core::RfidRead> reads;
+  for (const auto& e : r.events)
+    if (const auto* rf = std::get_if<io::RfidEvent>(&e)) reads.insert(reads.end(), rf->reads.begin(), rf->reads.end());
+  return reads;
+}
+
+// Mean error of the located target tags localized from a trajectory.
+double target_error(const Recording& r, const core::Trajectory& trajectory) {
+  double sum = 0;
+  std::size_t n = 0;
+  for (const auto& res : rfid::locate_tags(all_reads(r), trajectory, r.mounts, r.tags, rfid::TagLocalizationOptions{}))
+    if (res.tag.role == core::TagRole::kTarget && res.estimate.status != rfid::TagStatus::kNotLocated)
+      if (const auto e = rfid::position_error(res.tag, res.estimate.position)) sum += *e, ++n;
+  return n ? sum / n : INFINITY;
+}
+
+OdometryTracker dead_reckoning(const Recording& r) {
+  OdometryTracker odo(r.truth.poses().front().pose);
+  for (const auto& e : r.events) odo.process(e);
+  return odo;
+}
+
+// Whether each pose of `est` in (t0, t1] follows the previous one by the
+// odometry's increment between the same times.
+bool follows_odometry(const core::Trajectory& est, const core::Trajectory& odo, double t0, double t1) {
+  const auto& p = est.poses();
+  std::size_t n = 0;
+  for (std::size_t i = 1; i < p.size(); ++i) {
+    if (p[i - 1].t <= t0 || p[i].t > t1) continue;
+    const auto a = odo.interpolate(p[i - 1].t), b = odo.interpolate(p[i].t);
+    if (!a || !b) return false;
+    const core::Pose2D inc = core::relative(*b, *a), got = core::relative(p[i].pose, p[i - 1].pose);
+    if (std::hypot(inc.x - got.x, inc.y - got.y) > 1e-6 || std::abs(core::wrap_to_pi(inc.yaw - got.yaw)) > 1e-6) return false;
+    ++n;
+  }
+  return n > 0;
+}
+
+TEST(IsarOptions, BadValuesAreRefusedNamingTheKey) {
+  const auto refused = [](const std::function<void(rfid::IsarOptions&)>& edit, const std::string& key) {
+    rfid::IsarOptions o;
+    edit(o);
+    try {
+      o.validate("run.ini");
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("run.ini: [isar] " + key), std::string::npos) << e.what();
+      return;
+    }
+    ADD_FAILURE() << key << " accepted";
+  };
+  refused([](auto& o) { o.length_cells = 4; }, "length_cells");
+  refused([](auto& o) { o.heading_ranges_deg = {"2", "x"}; }, "heading_ranges_deg");
+  refused([](auto& o) { o.length_ranges_m = {}; }, "length_ranges_m");
+  refused([](auto& o) { o.length_ranges_m = {"0"}; }, "length_ranges_m");
+  refused([](auto& o) { o.prior = "gps"; }, "prior");
+  refused([](auto& o) { o.reference = "last"; }, "reference");
+  refused([](auto& o) { o.step_m = 0; }, "step_m");
+  EXPECT_NO_THROW(rfid::IsarOptions{}.validate("run.ini"));
+}
+
+// A straight pass along the bench, exact phase (every bench tag a
+// reference: tags ahead, abeam and behind fix both coordinates) and exact
+// odometry but for a wet patch where both wheels read 20 % long for 1 m:
+// the odometry is 20 cm off at the end. Each step's end can then only be as
+// far from the truth as the move grid allows: a cell is dl = 2 L / 10
+// along the move and l dh = step 2 H / 10 across it; a step the slip ends
+// in has its odometry shape wrong by up to one more length cell.
+TEST(IsarTracker, NoiselessStraightPassIsTrackedWithinTheMoveGrid) {
+  const Recording r = simulate("corridor_bench.ini",
+                               {"rfid.sigma_phase=0", "rfid.rho=0", "rfid.shadowing_db=0", "odometry.sigma_left=0",
+                                "odometry.sigma_right=0", "path.length=5", "odometry.slips=2.7 1.7 1.0 0.2 1",
+                                "tags.reference_every=1"},
+                               "isar_noiseless");
+  const rfid::IsarOptions o;
+  const auto t = track(r, true, o);
+  const auto& chosen = t->isar().candidates()[t->isar().chosen()];
+  // 2 cm per 10 cm step of slip: the loop must keep a trajectory whose
+  // length range covers it; those of +-1 cm lose the track, and their SAR
+  // references show it.
+  EXPECT_GE(chosen.length_range, 0.02 - 1e-12);
+  for (const auto& c : t->isar().candidates()) {
+    if (c.length_range < 0.015) {
+      EXPECT_GT(c.sar_error_m, 3 * chosen.sar_error_m);
+    }
+  }
+  const double dl = 2 * chosen.length_range / (o.length_cells - 1);
+  const double across = o.step_m * 2 * chosen.heading_range / (o.heading_cells - 1);
+  const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
+  ASSERT_TRUE(e);
+  EXPECT_DOUBLE_EQ(e->coverage, 1.0);
+  EXPECT_LT(max_error(t->trajectory(), r.truth), std::hypot(dl, across) + dl);
+  EXPECT_LT(e->ate_mean, dl / 2);
+  EXPECT_GT(max_error(dead_reckoning(r).trajectory(), r.truth), 0.19);  // what the ISAR corrected
+}
+
+// The bundled corridor_bench (sigma_phase 0.1 rad, rho 0.3, odometry 2 mm
+// per wheel per 5 mm sample: 0.55 m off): over 10 seeds (docs/BENCHMARKS.md)
+// the ISAR trajectory's mean error is 2.1-6.6 cm and the targets from it
+// 2.0-4.0 cm (from the true trajectory: 0.8 cm).
+TEST(IsarTracker, CorridorBenchTargetsFromTheIsarTrajectoryWithinFiveCentimetres) {
+  const Recording& r = test::bundled_recording("corridor_bench");
+  const auto t = track(r, true);
+  const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
+  ASSERT_TRUE(e);
+  EXPECT_DOUBLE_EQ(e->coverage, 1.0);
+  EXPECT_LT(e->ate_mean, 0.08);
+  EXPECT_LT(target_error(r, t->trajectory()), 0.05);
+  EXPECT_EQ(t->isar().read_counts().target, 0u + [&] {
+    std::size_t n = 0;
+    for (const auto& read : all_reads(r))
+      if (const auto* tag = r.tags.find(read.epc); tag && tag->role == core::TagRole::kTarget) ++n;
+    return n;
+  }());
+}
+
+TEST(IsarTracker, NoReferenceReadFor10sTheTrackGoesOnByOdometryAndIsCounted) {
+  Recording r = test::bundled_recording("lab_o");
+  const double t0 = r.truth.start_time() + 15, t1 = t0 + 10;
+  test::drop_rfid_between(r, t0, t1);
+  const auto t = track(r, true);
+  // 10 s at 0.2 m/s: 20 steps of 0.1 m, less the one each end shares with reads.
+  EXPECT_GE(followed(*t, "too few reference reads"), 18u);
+  EXPECT_EQ(t->report().warnings.at("ISAR steps that followed their centre (odometry): too few reference reads"),
+            followed(*t, "too few reference reads"));
+  const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
+  ASSERT_TRUE(e);
+  EXPECT_DOUBLE_EQ(e->coverage, 1.0);
+  // Inside the silence (past the steps that still held reads) the pose is the odometry's.
+  EXPECT_TRUE(follows_odometry(t->trajectory(), dead_reckoning(r).trajectory(), t0 + 1, t1 - 0.5));
+}
+
+TEST(IsarTracker, NoReferenceTagReadAtAllGivesTheOdometryTrack) {
+  Recording r = test::bundled_recording("lab_o");
+  core::TagMap renamed;  // the surveyed tags under EPCs the reader never reports
+  for (auto tag : r.tags.tags()) {
+    tag.epc = "FFFF" + tag.epc.substr(4);
+    renamed.add(tag);
+  }
+  r.tags = renamed;
+  const auto t = track(r, true);
+  EXPECT_EQ(t->isar().read_counts().unknown_epc, all_reads(r).size());
+  EXPECT_EQ(t->isar().read_counts().used, 0u);
+  const auto& steps = t->isar().candidates()[t->isar().chosen()].steps;
+  EXPECT_GT(steps.steps, 90u);  // 10 m of 0.1 m steps
+  EXPECT_EQ(followed(*t, "too few reference reads"), steps.steps);
+  EXPECT_TRUE(follows_odometry(t->trajectory(), dead_reckoning(r).trajectory(), -1e300, 1e300));
+}
+
+// One antenna of two: port 2's reads have no mount and are counted; the
+// ISAR goes on with the left antenna's reads, the odometry carrying the
+// steps without any, and does better than dead reckoning.
+TEST(IsarTracker, OneAntennaGoesOnAndCountsTheUnplacedReads) {
+  Recording r = test::bundled_recording("lab_o");
+  r.mounts.resize(1);
+  std::size_t port2 = 0;
+  for (const auto& read : all_reads(r)) port2 += read.antenna == 2 && r.tags.find(read.epc);
+  const auto t = track(r, true);
+  EXPECT_EQ(t->isar().read_counts().unplaced, port2);
+  EXPECT_EQ(t->report().warnings.at("reads from a port without a mount"), port2);
+  EXPECT_GT(followed(*t, "too few reference reads"), 0u);
+  const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
+  const auto eo = eval::trajectory_errors(dead_reckoning(r).trajectory(), r.truth);
+  ASSERT_TRUE(e && eo);
+  EXPECT_DOUBLE_EQ(e->coverage, 1.0);
+  EXPECT_LT(e->ate_mean, eo->ate_mean);
+}
+
+}  // namespace
+}  // namespace relock::tracking

@@ -25,6 +25,7 @@ add_executable(relock_tests
   tracking/trackers_test.cpp
   tracking/map_origin_test.cpp
   tracking/rfid_tracker_test.cpp
+  tracking/isar_tracker_test.cpp
   tracking/fused_tracker_test.cpp
   app/cli_test.cpp
 )

@@ -278,6 +278,119 @@ TEST(Simulator, PeopleOccludeTheLidar) {
   EXPECT_GT(shorter, total / 50);
 }
 
+std::string error_of(const Scenario& s);
+
+TEST(Simulator, ACrowdBlocksMostRaysOnlyDuringItsSpan) {
+  Scenario s = small_room();
+  s.lidar.sigma = 0.0;
+  s.people.radius = 0.2;
+  s.people.crowds = "5 12 16 1.5";
+  const auto out = simulate(s, test::temp_dir("sim_throng"));
+  const auto rec = io::read_recording(out.rawlog);
+  const core::Trajectory gt = io::read_tum(out.ground_truth);
+  // A ray ending within the crowd's reach where the walls are farther is a
+  // person (the room is empty otherwise).
+  std::size_t in_rays = 0, in_blocked = 0, out_rays = 0, out_blocked = 0;
+  const double t0 = gt.start_time();
+  for (const auto& scan : rec.scans) {
+    const double since = scan.t - t0;
+    const bool during = since >= 5.0 && since < 12.0;
+    const auto p = *gt.interpolate(scan.t);
+    for (std::size_t i = 0; i < scan.ranges.size(); ++i) {
+      const double a = p.yaw + scan.angle_min + i * scan.angle_step, c = std::cos(a), sn = std::sin(a);
+      double wall = 1e9;
+      if (c > 1e-9) wall = std::min(wall, (s.world.width - p.x) / c);
+      if (c < -1e-9) wall = std::min(wall, -p.x / c);
+      if (sn > 1e-9) wall = std::min(wall, (s.world.height - p.y) / sn);
+      if (sn < -1e-9) wall = std::min(wall, -p.y / sn);
+      const bool person = scan.ranges[i] > 0 && scan.ranges[i] < wall - 0.15;
+      (during ? in_rays : out_rays)++;
+      (during ? in_blocked : out_blocked) += person;
+    }
+  }
+  ASSERT_GT(in_rays, 0u);
+  // 16 discs of 0.2 m, centres 0.45-1.5 m from the robot: each hides
+  // 2 asin(0.2 / d), 0.44 rad on average, 7 rad together; placed at random
+  // they leave exp(-7 / 2 pi) = 33 % of the circle open.
+  EXPECT_GT(in_blocked, in_rays / 2) << in_blocked << " of " << in_rays;
+  EXPECT_EQ(out_blocked, 0u);
+  // The crowd keeps its distance from the robot: no ray shorter than the gap it keeps.
+  for (const auto& scan : rec.scans)
+    for (float r : scan.ranges)
+      if (r > 0) ASSERT_GT(r, s.path.robot_radius);
+}
+
+TEST(Simulator, AnOutageYieldsNoScansInItsSpan) {
+  Scenario s = small_room();
+  s.lidar.outages = "4 9; 12.5 14";
+  const auto out = simulate(s, test::temp_dir("sim_outage"));
+  const auto rec = io::read_recording(out.rawlog);
+  const core::Trajectory gt = io::read_tum(out.ground_truth);
+  Scenario whole = s;
+  whole.lidar.outages.clear();
+  const auto all = io::read_recording(simulate(whole, test::temp_dir("sim_no_outage")).rawlog);
+  std::size_t inside = 0;
+  for (const auto& scan : all.scans) {
+    const double since = scan.t - gt.start_time();
+    inside += (since >= 4 && since < 9) || (since >= 12.5 && since < 14);
+  }
+  ASSERT_GT(inside, 50u);
+  EXPECT_EQ(rec.scans.size(), all.scans.size() - inside);
+  for (const auto& scan : rec.scans) {
+    const double since = scan.t - gt.start_time();
+    EXPECT_FALSE((since >= 4 && since < 9) || (since >= 12.5 && since < 14)) << since;
+  }
+  // The rest of the recording is untouched.
+  EXPECT_EQ(rec.odometry.size(), all.odometry.size());
+  EXPECT_EQ(rec.reads.size(), all.reads.size());
+}
+
+TEST(Simulator, AKidnapMovesTheTruthAndNotTheOdometry) {
+  Scenario s = small_room();
+  s.world.height = 7.0;
+  s.odometry.sigma_left = s.odometry.sigma_right = 0.0;
+  s.lidar.enabled = false;
+  s.path.kidnap = "8 0.5 3 20";  // at 1.6 m of the 4 m
+  const auto out = simulate(s, test::temp_dir("sim_kidnap"));
+  const auto rec = io::read_recording(out.rawlog);
+  const core::Trajectory gt = io::read_tum(out.ground_truth);
+  ASSERT_EQ(rec.odometry.size(), gt.size());
+  const double tk = gt.start_time() + 8.0, dyaw = 20.0 * M_PI / 180.0;
+  const core::Pose2D lifted{1.0 + 8.0 * 0.2, 1.5, 0.0};
+  double worst_before = 0, worst_after = 0, worst_step = 0;
+  for (std::size_t i = 0; i < gt.size(); ++i) {
+    const core::Pose2D& o = rec.odometry[i].pose;
+    const core::Pose2D& g = gt.poses()[i].pose;
+    // The odometry drives the planned straight line throughout.
+    worst_step = std::max(worst_step, std::abs(o.y - 1.5) + std::abs(o.yaw));
+    if (gt.poses()[i].t <= tk) {  // lifted at tk, put down 1 ms later
+      worst_before = std::max(worst_before, std::hypot(g.x - o.x, g.y - o.y));
+    } else {
+      // The truth is the odometry's pose moved by (0.5, 3) and turned 20 degrees about where it was lifted.
+      const double rx = o.x - lifted.x, ry = o.y - lifted.y;
+      const double ex = lifted.x + 0.5 + std::cos(dyaw) * rx - std::sin(dyaw) * ry;
+      const double ey = lifted.y + 3.0 + std::sin(dyaw) * rx + std::cos(dyaw) * ry;
+      worst_after = std::max(worst_after, std::hypot(g.x - ex, g.y - ey) + std::abs(core::wrap_to_pi(g.yaw - dyaw)));
+    }
+  }
+  EXPECT_LT(worst_before, 1e-6);
+  EXPECT_LT(worst_after, 1e-6);
+  EXPECT_LT(worst_step, 1e-9);
+  // The RFID reads are made from the true pose: a tag 5 m north of the path
+  // (out of reach without fading) is read after the kidnap, not before.
+  Scenario late = s;
+  late.rfid.rho = 0.0;
+  late.rfid.shadowing_db = 0.0;
+  late.tags.references = "3.4 6.5 0.8";
+  const auto far = io::read_recording(simulate(late, test::temp_dir("sim_kidnap_tag")).rawlog);
+  ASSERT_FALSE(far.reads.empty());
+  for (const auto& r : far.reads) EXPECT_GE(r.t, tk);
+  // A kidnap onto a desk is refused like any path through an obstacle.
+  Scenario onto = s;
+  onto.world.obstacles = "2.2 4.0 3.2 5.0";
+  EXPECT_NE(error_of(onto).find("[path] passes through an obstacle"), std::string::npos) << error_of(onto);
+}
+
 TEST(Simulator, FrequencyHoppingUsesEveryChannel) {
   Scenario s = small_room();
   s.lidar.enabled = false;
@@ -324,6 +437,18 @@ TEST(Simulator, ImpossibleScenariosAreErrorsThatSayWhy) {
   s = small_room();
   s.tags.rows = "1 2 3";
   EXPECT_NE(error_of(s).find("[tags] rows: '1 2 3' has 3 numbers, expected 6"), std::string::npos) << error_of(s);
+  s = small_room();
+  s.lidar.outages = "9 4";
+  EXPECT_NE(error_of(s).find("[lidar] outages: a span needs 0 <= t0 < t1"), std::string::npos) << error_of(s);
+  s = small_room();
+  s.people.crowds = "1 5 2.5";
+  EXPECT_NE(error_of(s).find("[people] crowds: count must be a whole number"), std::string::npos) << error_of(s);
+  s = small_room();
+  s.path.kidnap = "100 0 1 0";
+  EXPECT_NE(error_of(s).find("[path] kidnap at 100"), std::string::npos) << error_of(s);
+  s = small_room();
+  s.path.kidnap = "5 0 1";
+  EXPECT_NE(error_of(s).find("[path] kidnap: '5 0 1' has 3 numbers, expected 4"), std::string::npos) << error_of(s);
 }
 
 TEST(Scenario, EveryShippedScenarioLoadsAndAnUnknownKeyIsAnError) {
@@ -335,7 +460,7 @@ TEST(Scenario, EveryShippedScenarioLoadsAndAnUnknownKeyIsAnError) {
     EXPECT_EQ(s.scenario.name, e.path().stem().string());
     ++n;
   }
-  EXPECT_EQ(n, 6u);
+  EXPECT_EQ(n, 8u);
   const std::string d = test::temp_dir("scenario_bad");
   const std::string p = test::write_text(d + "/s.ini", "[scenario]\nname = x\n[rfid]\nsigma_phse = 0.2\n");
   try {

@@ -1,6 +1,7 @@
 #include "relock/sim/scenario.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <sstream>
 #include <stdexcept>
@@ -42,7 +43,10 @@ std::vector<core::IniSection> sections_of(Scenario& s) {
       .add("waypoints", s.path.waypoints, "'x y; x y; ...' for type waypoints")
       .add("speed", s.path.speed, "m/s")
       .add("turn_rate_deg", s.path.turn_rate_deg, "deg/s for turns in place")
-      .add("robot_radius", s.path.robot_radius, "m; the path must keep this clearance from obstacles");
+      .add("robot_radius", s.path.robot_radius, "m; the path must keep this clearance from obstacles")
+      .add("kidnap", s.path.kidnap,
+           "'t dx dy dyaw_deg; ...': t s after the start the robot is lifted and put down (dx, dy) m away (world "
+           "frame), turned by dyaw; the rest of the path moves with it, the odometry does not see it");
   out.push_back(p);
 
   core::IniSection o("odometry");
@@ -63,13 +67,17 @@ std::vector<core::IniSection> sections_of(Scenario& s) {
       .add("sigma", s.lidar.sigma, "m, range noise")
       .add("rate_hz", s.lidar.rate_hz, "scans per second")
       .add("x", s.lidar.x, "mount, m").add("y", s.lidar.y, "mount, m").add("z", s.lidar.z, "mount, m")
-      .add_degrees("yaw_deg", s.lidar.yaw, "mount heading");
+      .add_degrees("yaw_deg", s.lidar.yaw, "mount heading")
+      .add("outages", s.lidar.outages, "'t0 t1; ...': no scans from t0 to t1 s after the start (a lidar outage)");
   out.push_back(l);
 
   core::IniSection pe("people");
   pe.add("count", s.people.count, "people walking (seen by the lidar, not in the map)")
       .add("radius", s.people.radius, "m")
-      .add("speed", s.people.speed, "m/s");
+      .add("speed", s.people.speed, "m/s")
+      .add("crowds", s.people.crowds,
+           "'t0 t1 count [radius]; ...': from t0 to t1 s after the start, count more people crowd around the robot, "
+           "within radius m (2 by default), and follow it");
   out.push_back(pe);
 
   core::IniSection r("rfid");
@@ -189,6 +197,9 @@ void Scenario::validate(const std::string& src) const {
   if (!(path.speed >= 0.01 && path.speed <= 5.0)) bad("path] speed", "must be in [0.01, 5] m/s");
   positive("path] turn_rate_deg", path.turn_rate_deg);
   non_negative("path] robot_radius", path.robot_radius);
+  rows("path] kidnap", path.kidnap, 4);
+  for (const auto& k : parse_rows(path.kidnap, 4))
+    if (!(k[0] > 0.0)) bad("path] kidnap", "the time must be positive (seconds after the start)");
   positive("odometry] rate_hz", odometry.rate_hz);
   positive("odometry] wheel_base", odometry.wheel_base);
   non_negative("odometry] sigma_left", odometry.sigma_left);
@@ -201,8 +212,20 @@ void Scenario::validate(const std::string& src) const {
     non_negative("lidar] sigma", lidar.sigma);
     positive("lidar] rate_hz", lidar.rate_hz);
   }
+  const auto spans = [&](const char* sk, const std::string& text, std::size_t width, std::size_t max_width) {
+    rows(sk, text, width, max_width);
+    for (const auto& r : parse_rows(text, width, max_width))
+      if (!(r[0] >= 0.0 && r[1] > r[0])) bad(sk, "a span needs 0 <= t0 < t1");
+  };
+  spans("lidar] outages", lidar.outages, 2, 2);
   positive("people] radius", people.radius);
   non_negative("people] speed", people.speed);
+  spans("people] crowds", people.crowds, 3, 4);
+  for (const auto& c : parse_rows(people.crowds, 3, 4)) {
+    if (!(c[2] >= 1.0 && c[2] == std::floor(c[2]))) bad("people] crowds", "count must be a whole number >= 1");
+    if (c.size() > 3 && !(c[3] > path.robot_radius + 2 * people.radius))
+      bad("people] crowds", "radius must leave room for a person beside the robot (> robot_radius + 2 radius)");
+  }
   static const std::vector<std::string> kSides{"left", "right", "front", "back"};
   if (rfid.antennas.empty()) bad("rfid] antennas", "names no antenna");
   for (const auto& a : rfid.antennas)

@@ -37,6 +37,7 @@ struct PathSection {
   double speed = 0.1;             // m/s
   double turn_rate_deg = 30.0;    // deg/s for turns in place
   double robot_radius = 0.2;      // m, clearance checked against the map
+  std::string kidnap;             // "t dx dy dyaw_deg; ...": at t s the robot is lifted and put down moved (the odometry does not see it)
 };
 
 /// [odometry]
@@ -57,6 +58,7 @@ struct LidarSection {
   double sigma = 0.01;       // m
   double rate_hz = 10.0;
   double x = 0.0, y = 0.0, z = 0.3, yaw = 0.0;
+  std::string outages;       // "t0 t1; ...": no scans from t0 to t1 s after the start
 };
 
 /// [people]: discs walking between random free places, seen by the lidar only.
@@ -64,6 +66,7 @@ struct PeopleSection {
   unsigned count = 0;
   double radius = 0.15;
   double speed = 0.7;
+  std::string crowds;   // "t0 t1 count [radius]; ...": from t0 to t1 s, count more people crowd within radius m of the robot
 };
 
 /// [rfid]

@@ -3,6 +3,7 @@
 #include <mrpt/maps/COccupancyGridMap2D.h>
 #include <mrpt/obs/CObservation2DRangeScan.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -121,6 +122,85 @@ struct Crowd {
   }
 };
 
+// People crowding around the robot for a span of time ([people] crowds): each
+// walks towards a place near the robot (an offset from it, redrawn when
+// reached or blocked), so the group follows the robot and blocks most of
+// the lidar's view while it lasts.
+struct Throng {
+  struct Span {
+    double t0, t1, radius;
+    std::size_t count;
+    std::vector<Crowd::Person> people;  // gx, gy: the goal's offset from the robot
+    bool active = false, snapped = false;
+  };
+  std::vector<Span> spans;
+  const Grid& grid;
+  double person_radius, speed, near;  // near: the least centre distance from the robot
+  std::mt19937_64 rng;
+
+  Throng(const Grid& g, const Scenario& s, std::uint64_t seed)
+      : grid(g), person_radius(s.people.radius), speed(s.people.speed),
+        near(s.path.robot_radius + s.people.radius + 0.05), rng(seed) {
+    for (const auto& r : parse_rows(s.people.crowds, 3, 4))
+      spans.push_back({r[0], r[1], r.size() > 3 ? r[3] : 2.0, static_cast<std::size_t>(r[2]), {}});
+  }
+
+  // A free offset from the robot at (x, y), between `near` and the span's radius.
+  bool draw_offset(const Span& sp, double x, double y, double& ox, double& oy) {
+    std::uniform_real_distribution<double> ua(-M_PI, M_PI), ur(near, sp.radius);
+    for (int tries = 0; tries < 1000; ++tries) {
+      const double a = ua(rng), r = ur(rng);
+      ox = r * std::cos(a), oy = r * std::sin(a);
+      if (free_disc(grid, x + ox, y + oy, person_radius)) return true;
+    }
+    return false;
+  }
+
+  // The crowd at time t (seconds after the start), the robot at `robot`.
+  void step(double t, double dt, const core::Pose2D& robot) {
+    for (auto& sp : spans) {
+      const bool on = t >= sp.t0 && t < sp.t1;
+      if (on && !sp.active) {
+        sp.people.clear();
+        for (std::size_t i = 0; i < sp.count; ++i) {
+          Crowd::Person p{};
+          double ox, oy;
+          if (!draw_offset(sp, robot.x, robot.y, ox, oy)) continue;  // no room left there: fewer people
+          p.x = robot.x + ox, p.y = robot.y + oy;
+          if (draw_offset(sp, robot.x, robot.y, p.gx, p.gy)) sp.people.push_back(p);
+        }
+      }
+      if (!on) sp.people.clear();
+      sp.active = on;
+      if (!on) continue;
+      for (auto& p : sp.people) {
+        const double gx = robot.x + p.gx, gy = robot.y + p.gy;
+        const double dx = gx - p.x, dy = gy - p.y, d = std::hypot(dx, dy), ds = speed * dt;
+        double nx = gx, ny = gy;
+        if (d > ds) nx = p.x + ds * dx / d, ny = p.y + ds * dy / d;
+        const bool blocked = !free_disc(grid, nx, ny, person_radius) || std::hypot(nx - robot.x, ny - robot.y) < near;
+        if (!blocked) p.x = nx, p.y = ny;
+        if (blocked || d <= ds) draw_offset(sp, robot.x, robot.y, p.gx, p.gy);
+        // The robot drove up to someone: they step back out of its way.
+        const double rx = p.x - robot.x, ry = p.y - robot.y, r = std::hypot(rx, ry);
+        if (r < near && r > 1e-9 && free_disc(grid, robot.x + rx * near / r, robot.y + ry * near / r, person_radius))
+          p.x = robot.x + rx * near / r, p.y = robot.y + ry * near / r;
+      }
+    }
+  }
+
+  // True once per span, halfway through it: the preview shows the crowd.
+  bool halfway(double t) {
+    for (auto& sp : spans)
+      if (!sp.snapped && t >= (sp.t0 + sp.t1) / 2 && t < sp.t1) return sp.snapped = true;
+    return false;
+  }
+
+  void append_people(std::vector<Crowd::Person>& out) const {
+    for (const auto& sp : spans) out.insert(out.end(), sp.people.begin(), sp.people.end());
+  }
+};
+
 // Distance along a ray (origin o, unit direction u) to the first disc, or +inf.
 double ray_to_discs(double ox, double oy, double ux, double uy, const std::vector<Crowd::Person>& people, double r) {
   double best = std::numeric_limits<double>::infinity();
@@ -134,8 +214,45 @@ double ray_to_discs(double ox, double oy, double ux, double uy, const std::vecto
   return best;
 }
 
-std::vector<core::OdometrySample> simulate_odometry(const Scenario& s, const core::Trajectory& truth,
-                                                    core::Trajectory& ground_truth) {
+// The path with the kidnappings applied: from each one's time on, the pose
+// is moved by (dx, dy) in the world frame and turned by dyaw about where the
+// robot was lifted. The put-down pose follows the lift 1 ms later.
+core::Trajectory kidnapped(const core::Trajectory& path, const std::string& kidnaps, const std::string& source) {
+  core::Trajectory out = path;
+  for (const auto& k : parse_rows(kidnaps, 4)) {
+    const double tk = path.start_time() + k[0];
+    if (!(tk + 1e-3 < path.end_time()))
+      throw Error(source + ": [path] kidnap at " + std::to_string(k[0]) + " s is after the path's end");
+    const core::Pose2D at = *out.interpolate(tk);
+    const double dyaw = k[3] * M_PI / 180.0, c = std::cos(dyaw), sn = std::sin(dyaw);
+    const auto move = [&](const core::Pose2D& p) {
+      const double rx = p.x - at.x, ry = p.y - at.y;
+      return core::Pose2D{at.x + k[1] + c * rx - sn * ry, at.y + k[2] + sn * rx + c * ry, core::wrap_to_pi(p.yaw + dyaw)};
+    };
+    core::Trajectory next;
+    bool lifted = false;
+    for (const auto& p : out.poses()) {
+      if (p.t < tk) {
+        next.push_back(p);
+        continue;
+      }
+      if (!lifted) {
+        next.push_back({tk, at});
+        const core::Pose2D after = *out.interpolate(tk + 1e-3);
+        next.push_back({tk + 1e-3, move(after)});
+        lifted = true;
+      }
+      if (p.t > tk + 1e-3) next.push_back({p.t, move(p.pose)});
+    }
+    out = next;
+  }
+  return out;
+}
+
+// `motion`: the path as the wheels drive it (without kidnappings); `truth`:
+// where the robot is.
+std::vector<core::OdometrySample> simulate_odometry(const Scenario& s, const core::Trajectory& motion,
+                                                    const core::Trajectory& truth, core::Trajectory& ground_truth) {
   const auto& o = s.odometry;
   std::mt19937_64 rng(s.scenario.seed * 0x9E3779B97F4A7C15ull + 1);
   std::normal_distribution<double> nl(0.0, o.sigma_left), nr(0.0, o.sigma_right);
@@ -151,12 +268,12 @@ std::vector<core::OdometrySample> simulate_odometry(const Scenario& s, const cor
 
   std::vector<core::OdometrySample> odo;
   const double t0 = truth.start_time(), t1 = truth.end_time();
-  core::Pose2D prev_true = *truth.interpolate(t0), measured = prev_true;
+  core::Pose2D prev_true = *motion.interpolate(t0), measured = *truth.interpolate(t0);
   for (std::size_t k = 0;; ++k) {
     const double t = t0 + k / o.rate_hz;
     if (t > t1 + 1e-9) break;
-    const core::Pose2D p = *truth.interpolate(std::min(t, t1));
-    ground_truth.push_back({t, p});
+    const core::Pose2D p = *motion.interpolate(std::min(t, t1)), here = *truth.interpolate(std::min(t, t1));
+    ground_truth.push_back({t, here});
     core::OdometrySample smp;
     smp.t = t;
     smp.has_wheels = true;
@@ -167,7 +284,7 @@ std::vector<core::OdometrySample> simulate_odometry(const Scenario& s, const cor
       double d_right = ds + dyaw * o.wheel_base / 2, d_left = ds - dyaw * o.wheel_base / 2;
       // A slip place (a cable duct) acts each time the robot drives onto it.
       for (auto& sl : slips) {
-        const bool inside = std::hypot(p.x - sl.x, p.y - sl.y) < 0.1;
+        const bool inside = std::hypot(here.x - sl.x, here.y - sl.y) < 0.1;
         if (inside && !sl.inside) {
           slip_left = sl.length;
           slip_bias = sl.bias;
@@ -199,6 +316,9 @@ std::vector<io::ScanRow> simulate_lidar(const Scenario& s, const core::Trajector
   std::mt19937_64 rng(s.scenario.seed * 0x9E3779B97F4A7C15ull + 2);
   std::normal_distribution<double> noise(0.0, l.sigma);
   Crowd crowd(grid, s.people, *truth.interpolate(truth.start_time()), s.scenario.seed * 0x9E3779B97F4A7C15ull + 3);
+  Throng throng(grid, s, s.scenario.seed * 0x9E3779B97F4A7C15ull + 6);
+  const auto outages = parse_rows(l.outages, 2);
+  std::vector<Crowd::Person> people;
   // A full circle has no repeated ray: N rays 360/N apart.
   const bool full = l.fov > 2 * M_PI - 1e-9;
   const double aperture = full ? l.fov * (l.rays - 1) / l.rays : l.fov;
@@ -214,6 +334,15 @@ std::vector<io::ScanRow> simulate_lidar(const Scenario& s, const core::Trajector
     if (t > truth.end_time()) break;
     if (j > 0) crowd.step(dt);
     const core::Pose2D p = *truth.interpolate(t);
+    const double since_start = t - truth.start_time();
+    throng.step(since_start, dt, p);
+    people = crowd.people;
+    throng.append_people(people);
+    if (crowd_snapshots && (j % static_cast<std::size_t>(std::ceil(30.0 * l.rate_hz)) == 0 || throng.halfway(since_start)))
+      crowd_snapshots->push_back(people);
+    if (std::any_of(outages.begin(), outages.end(),
+                    [&](const auto& o) { return since_start >= o[0] && since_start < o[1]; }))
+      continue;  // the lidar is out: no scan
     grid.laserScanSimulator(scan, mrpt::poses::CPose2D(p.x, p.y, p.yaw), 0.5f, l.rays, 0.0f, 1, 0.0f);
     io::ScanRow row;
     row.t = t;
@@ -226,7 +355,7 @@ std::vector<io::ScanRow> simulate_lidar(const Scenario& s, const core::Trajector
     for (unsigned i = 0; i < l.rays; ++i) {
       double r = scan.getScanRangeValidity(i) ? scan.getScanRange(i) : std::numeric_limits<double>::infinity();
       const double a = p.yaw + l.yaw - aperture / 2 + i * step;
-      r = std::min(r, ray_to_discs(sx, sy, std::cos(a), std::sin(a), crowd.people, s.people.radius));
+      r = std::min(r, ray_to_discs(sx, sy, std::cos(a), std::sin(a), people, s.people.radius));
       if (std::isfinite(r) && r < l.max_range) {
         r = std::max(0.001, r + (l.sigma > 0 ? noise(rng) : 0.0));
         row.ranges[i] = static_cast<float>(std::min(r, l.max_range - 1e-3));
@@ -235,8 +364,6 @@ std::vector<io::ScanRow> simulate_lidar(const Scenario& s, const core::Trajector
       }
     }
     scans.push_back(std::move(row));
-    if (crowd_snapshots && j % static_cast<std::size_t>(std::ceil(30.0 * l.rate_hz)) == 0)
-      crowd_snapshots->push_back(crowd.people);
   }
   return scans;
 }
@@ -353,7 +480,8 @@ void draw_preview(const Scenario& s, const Grid& grid, const core::Trajectory& t
     if (t.has_xy()) canvas.marker(*t.x, *t.y, t.role == core::TagRole::kReference ? ref : target, t.role == core::TagRole::kReference);
   std::vector<std::pair<std::string, report::Color>> legend{
       {"true path", route}, {"reference tag", ref}, {"target tag", target}, {"antenna beams (1 m drawn)", beam}};
-  if (!crowds.empty() && s.people.count > 0) legend.push_back({"people (every 30 s)", person});
+  if (!crowds.empty() && (s.people.count > 0 || !s.people.crowds.empty()))
+    legend.push_back({s.people.crowds.empty() ? "people (every 30 s)" : "people (every 30 s, crowds halfway)", person});
   canvas.legend(legend);
   canvas.save_png(path);
 }
@@ -370,14 +498,15 @@ SimulationOutput simulate(const Scenario& s, const std::string& out_dir,
   const core::TagMap tags = build_tags(s.tags);
   check_tags_in_world(tags, *grid, src);
   const core::Pose2D start = s.start_pose();
-  const core::Trajectory truth = build_path(s.path, start, kStartTime);
+  const core::Trajectory motion = build_path(s.path, start, kStartTime);
+  const core::Trajectory truth = kidnapped(motion, s.path.kidnap, src);
   check_path(truth, *grid, s.path.robot_radius, src);
   say("path: " + std::to_string(truth.path_length()).substr(0, 6) + " m in " +
       std::to_string(truth.end_time() - truth.start_time()).substr(0, 6) + " s");
 
   io::CsvRecording rec;
   core::Trajectory ground_truth;
-  rec.odometry = simulate_odometry(s, truth, ground_truth);
+  rec.odometry = simulate_odometry(s, motion, truth, ground_truth);
   say("odometry: " + std::to_string(rec.odometry.size()) + " samples");
   std::vector<std::vector<Crowd::Person>> crowds;
   rec.scans = simulate_lidar(s, truth, *grid, &crowds);

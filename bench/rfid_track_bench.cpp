@@ -3,10 +3,13 @@
 // error, the global fix's error after 1 m of travel, and timings.
 //
 //   relock_rfid_track_bench SCENARIO.ini [--seeds N] [--set Section.key=value ...]
-//                           [--known-start] [--with-lidar] [--run Section.key=value ...]
+//                           [--known-start] [--with-lidar] [--run Section.key=value ...] [--trace]
 // --set changes the scenario (simulation), --run the tracker's options
 // ([segment], [window], [global_start], [fusion]). --with-lidar also runs
 // the lidar-only and the fused particle filters on the scenario's map.
+// --trace prints every RFID estimate (time, outcome, error, reason). A
+// scenario with [path] kidnap adds each tracker's time to be back within
+// 0.3 m for good.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -16,6 +19,8 @@
 #include <numeric>
 #include <string>
 #include <vector>
+
+#include <unistd.h>
 
 #include "relock/core/ini_section.h"
 #include "relock/eval/statistics.h"
@@ -56,7 +61,7 @@ int run(int argc, char** argv) {
   }
   std::string scenario_path = argv[1];
   unsigned seeds = 10;
-  bool known_start = false, with_lidar = false;
+  bool known_start = false, with_lidar = false, trace = false;
   std::vector<std::string> sets, runs;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -65,6 +70,7 @@ int run(int argc, char** argv) {
     else if (a == "--run" && i + 1 < argc) runs.push_back(argv[++i]);
     else if (a == "--known-start") known_start = true;
     else if (a == "--with-lidar") with_lidar = true;
+    else if (a == "--trace") trace = true;
     else {
       std::fprintf(stderr, "error: unknown argument '%s'\n", a.c_str());
       return 2;
@@ -73,7 +79,7 @@ int run(int argc, char** argv) {
   tracking::RfidTrackingOptions o;
   tracking::FusionOptions fusion;
   {
-    const std::string ini = (fs::temp_directory_path() / "relock_rfid_bench_run.ini").string();
+    const std::string ini = (fs::temp_directory_path() / ("relock_rfid_bench_run_" + std::to_string(::getpid()) + ".ini")).string();
     std::FILE* f = std::fopen(ini.c_str(), "w");
     std::fclose(f);
     std::vector<core::IniSection> sec{core::IniSection("segment"), core::IniSection("window"), core::IniSection("global_start"),
@@ -88,8 +94,12 @@ int run(int argc, char** argv) {
   std::printf("%5s %9s %9s %9s %9s %9s %8s %8s %9s %7s %7s\n", "seed", "odo_m", "rfid_m", "rfid_yaw", "err_at_1m", "fix_at_m",
               "accept", "reject", "seg_ms", "glob_s", "x_rt");
   std::vector<double> odo_err, rfid_err, rfid_yaw, fix_err, seg_ms, glob_s, rt, lidar_err, fused_err;
+  // ATE RMSE over the whole run, and the time to be back within 0.3 m after each kidnap ([path] kidnap).
+  std::vector<double> odo_rmse, rfid_rmse, lidar_rmse, fused_rmse, rfid_back, lidar_back, fused_back;
+  const auto rmse = [](const std::optional<eval::TrajectoryErrors>& e) { return e ? e->ate_rmse : NAN; };
   std::size_t fixes_ok = 0, fixes = 0, wrong = 0;
-  const std::string dir = (fs::temp_directory_path() / "relock_rfid_bench").string();
+  // One folder per process: benches running side by side must not overwrite each other's recordings.
+  const std::string dir = (fs::temp_directory_path() / ("relock_rfid_bench_" + std::to_string(::getpid()))).string();
   for (unsigned seed = 1; seed <= seeds; ++seed) {
     auto args = sets;
     args.push_back("scenario.seed=" + std::to_string(seed));
@@ -125,7 +135,37 @@ int run(int argc, char** argv) {
                   f / std::min(l, er && er->ate_mean_after_1m ? *er->ate_mean_after_1m : INFINITY));
       lidar_err.push_back(l);
       fused_err.push_back(f);
+      lidar_rmse.push_back(rmse(el));
+      fused_rmse.push_back(rmse(ef));
+      std::printf("        ATE RMSE: odometry %.4f lidar %.4f rfid %.4f fused %.4f\n", rmse(eo), rmse(el), rmse(er), rmse(ef));
     }
+    odo_rmse.push_back(rmse(eo));
+    rfid_rmse.push_back(rmse(er));
+    if (trace)  // each RFID estimate: time, outcome, error against the truth
+      for (const auto& est : rfid.estimates()) {
+        const auto tp = truth.interpolate(est.t);
+        std::printf("        t %7.2f %s %-3s err %6.3f  %s\n", est.t - truth.start_time(), est.global ? "global " : "segment",
+                    est.accepted ? "ok" : "no", tp ? std::hypot(est.pose.x - tp->x, est.pose.y - tp->y) : NAN, est.reason.c_str());
+      }
+    const auto kidnaps = sim::parse_rows(s.path.kidnap, 4);
+    for (std::size_t k = 0; k < kidnaps.size(); ++k) {
+      const double tk = truth.start_time() + kidnaps[k][0];
+      const double tend = k + 1 < kidnaps.size() ? truth.start_time() + kidnaps[k + 1][0] : truth.end_time();
+      const double b_rfid = eval::time_to_recover(rfid.trajectory(), truth, tk, tend, 0.3);
+      rfid_back.push_back(b_rfid);
+      std::printf("        kidnap at %.1f s: back within 0.3 m after rfid %.2f s", kidnaps[k][0], b_rfid);
+      if (lidar) {
+        lidar_back.push_back(eval::time_to_recover(lidar->trajectory(), truth, tk, tend, 0.3));
+        fused_back.push_back(eval::time_to_recover(fused->trajectory(), truth, tk, tend, 0.3));
+        std::printf(" lidar %.2f s fused %.2f s", lidar_back.back(), fused_back.back());
+      }
+      std::printf("\n");
+    }
+    if (const auto* fc = fused ? fused->fusion_counts() : nullptr)
+      std::printf("        fused: %zu RFID poses used (%zu down-weighted), %zu beyond the gate, %zu injections, %zu lidar "
+                  "collapses; estimator: %zu checks (%zu moved the track), %zu lost\n",
+                  fc->used, fc->down_weighted, fc->rejected_gate, fc->injected, fused->report().relocalizations,
+                  fused->rfid_counts()->checks, fused->rfid_counts()->checks_moved, fused->rfid_counts()->lost);
     // The global start's outcome as the acceptance states it: the error
     // once the robot has travelled 1 m (the first fix comes before).
     double fe = NAN, fat = NAN;
@@ -174,9 +214,30 @@ int run(int argc, char** argv) {
   std::printf("error < 0.3 m after 1 m of travel: %zu of %u seeds (%zu wrong, %u without a fix by then)\n", fixes_ok, seeds, wrong,
               seeds - static_cast<unsigned>(fixes));
   std::printf("rfid / odometry mean error after 1 m: %.3f\n", mean(rfid_err) / mean(odo_err));
-  if (with_lidar)
+  if (with_lidar) {
     std::printf("mean after 1 m: lidar %.4f  rfid %.4f  fused %.4f   fused / lidar %.2f, fused / rfid %.2f\n", mean(lidar_err),
                 mean(rfid_err), mean(fused_err), mean(fused_err) / mean(lidar_err), mean(fused_err) / mean(rfid_err));
+    std::printf("mean ATE RMSE: odometry %.4f  lidar %.4f  rfid %.4f  fused %.4f\n", mean(odo_rmse), mean(lidar_rmse),
+                mean(rfid_rmse), mean(fused_rmse));
+  }
+  // Times to recover: the mean over the seeds that did, and how many did within 5 s.
+  const auto recovery = [&](const char* name, const std::vector<double>& v) {
+    if (v.empty()) return;
+    std::vector<double> finite;
+    std::size_t within5 = 0;
+    for (double x : v) {
+      if (std::isfinite(x)) finite.push_back(x);
+      within5 += x <= 5.0;
+    }
+    std::printf("after the kidnap, %-6s back within 0.3 m: %zu of %zu within 5 s; mean %.2f s, median %.2f s, worst %.2f s over the %zu that recovered\n",
+                name, within5, v.size(), mean(finite), finite.empty() ? NAN : eval::percentile(finite, 0.5),
+                finite.empty() ? NAN : *std::max_element(finite.begin(), finite.end()), finite.size());
+  };
+  recovery("rfid", rfid_back);
+  recovery("lidar", lidar_back);
+  recovery("fused", fused_back);
+  std::error_code ignored;
+  fs::remove_all(dir, ignored);
   return 0;
 }
 

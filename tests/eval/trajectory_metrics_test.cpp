@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 namespace relock::eval {
 namespace {
 
@@ -22,6 +24,23 @@ TEST(TrajectoryMetrics, KnownAnswers) {
   ASSERT_TRUE(e->ate_mean_after_1m);
   EXPECT_EQ(e->samples, 51u);
   EXPECT_FALSE(trajectory_errors(core::Trajectory(), truth));
+}
+
+// A truth along x at 1 m/s; the estimate 1 m off from t = 10 s, 0.5 m off
+// briefly at 13 s, exact from 14 s on: recovered 4 s after 10 s for good.
+TEST(TrajectoryMetrics, TimeToRecoverIsWhenTheErrorStaysBelowTheLimit) {
+  core::Trajectory truth, est, early;
+  for (int k = 0; k <= 300; ++k) {
+    const double t = 0.1 * k;
+    truth.push_back({t, {t, 0.0, 0.0}});
+    const double off = t >= 10 && t < 12 ? 1.0 : (t >= 12.95 && t < 13.05) || (t >= 13.5 && t < 14) ? 0.5 : 0.0;
+    est.push_back({t, {t, off, 0.0}});
+    if (t <= 20) early.push_back({t, {t, 0.0, 0.0}});
+  }
+  EXPECT_NEAR(time_to_recover(est, truth, 10.0, 30.0, 0.3), 4.0, 1e-9);
+  EXPECT_NEAR(time_to_recover(est, truth, 10.0, 30.0, 0.6), 2.0, 1e-9);  // the 0.5 m spells are within 0.6 m
+  EXPECT_EQ(time_to_recover(early, truth, 10.0, 30.0, 0.3), INFINITY);   // the estimate ends at 20 s
+  EXPECT_NEAR(time_to_recover(early, truth, 10.0, 20.0, 0.3), 0.0, 1e-9);
 }
 
 }  // namespace

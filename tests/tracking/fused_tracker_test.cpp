@@ -9,6 +9,7 @@
 
 #include "relock/eval/trajectory_metrics.h"
 #include "relock/tracking/particle_filter_tracker.h"
+#include "relock/rfid/segment_pose_estimator.h"
 #include "relock/tracking/rfid_tracker.h"
 #include "tracking/recording.h"
 
@@ -114,6 +115,64 @@ TEST(FusedTracker, GarbageRfidDoesNotCaptureTheFilter) {
         if (read.t > t0 && read.t < t1) read.phase = phase(rng);
   const Outcome o = track(r, true, &events);
   EXPECT_LE(o.fused, 1.2 * o.lidar + 0.002) << "rfid " << o.rfid;
+}
+
+// The lidar-only and fused filters run side by side on a recording from its true start.
+struct Tracks {
+  core::Trajectory lidar, fused;
+  FusionCounts counts;
+  rfid::EstimatorCounts estimator;
+};
+
+Tracks lidar_and_fused(const Recording& r) {
+  const core::Pose2D start = r.truth.poses().front().pose;
+  ParticleFilterTracker lidar("lidar", r.grid, {}, start);
+  ParticleFilterTracker fused("fused", r.grid, {}, start, RfidFusion{r.tags, r.mounts, {}, {}});
+  for (const auto& e : r.events) {
+    lidar.process(e);
+    fused.process(e);
+  }
+  return {lidar.trajectory(), fused.trajectory(), *fused.fusion_counts(), *fused.rfid_counts()};
+}
+
+// lab_kidnap: 30 s in, the robot is carried 3 m to the other lane; the
+// odometry does not see it. The scan stops fitting at once, the estimator
+// checks its track on the path from there, and ~0.5 m of path (2.5 s at
+// 0.2 m/s) of the irregular tag field places it. The lidar alone stays in
+// the wrong lane (measured: never back within the run).
+TEST(FusedTracker, AKidnappedRobotIsFoundByTheTagsWithinSeconds) {
+  const Recording& r = bundled("lab_kidnap");
+  const Tracks t = lidar_and_fused(r);
+  const double tk = r.truth.start_time() + 30.0;
+  const double fused_back = eval::time_to_recover(t.fused, r.truth, tk, r.truth.end_time(), 0.3);
+  EXPECT_LE(fused_back, 5.0);
+  EXPECT_GT(eval::time_to_recover(t.lidar, r.truth, tk, r.truth.end_time(), 0.3), 5.0);
+  EXPECT_GE(t.estimator.checks_moved + t.estimator.lost, 1u);
+  EXPECT_GE(t.counts.injected, 1u);
+  // Before the kidnap, the fused track was right too.
+  const auto before = eval::trajectory_errors(t.fused, core::Trajectory([&] {
+    std::vector<core::TimedPose2D> v;
+    for (const auto& p : r.truth.poses())
+      if (p.t < tk) v.push_back(p);
+    return v;
+  }()));
+  ASSERT_TRUE(before);
+  EXPECT_LT(before->ate_max, 0.1);
+}
+
+// warehouse_blind: a crowd round the robot for 25 s, then no scans for 30 s
+// in a long aisle: the lidar alone loses the aisle (measured 5.8-12.4 m
+// RMSE over 10 seeds); with the tags the track stays within a few
+// centimetres (fused 1.7-2.9 cm, RFID-only ~2.3 cm RMSE on this site).
+TEST(FusedTracker, ACrowdAndALidarOutageAreBridgedByTheTags) {
+  const std::string src = RELOCK_SOURCE_DIR;
+  const Recording r = test::load_recording(src + "/rawlogs/warehouse_blind", src + "/maps/warehouse_symmetric.gridmap.gz");
+  const Tracks t = lidar_and_fused(r);
+  const auto fused = eval::trajectory_errors(t.fused, r.truth), lidar = eval::trajectory_errors(t.lidar, r.truth);
+  ASSERT_TRUE(fused && lidar);
+  EXPECT_LT(fused->ate_rmse, 0.05);
+  EXPECT_GT(lidar->ate_rmse, 0.1);
+  EXPECT_GT(fused->coverage, 0.99);
 }
 
 }  // namespace

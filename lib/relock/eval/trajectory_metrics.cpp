@@ -62,4 +62,16 @@ std::optional<TrajectoryErrors> trajectory_errors(const core::Trajectory& est, c
   return out;
 }
 
+double time_to_recover(const core::Trajectory& estimate, const core::Trajectory& truth, double t_event, double t_end,
+                       double limit) {
+  double since = NAN;  // the ground-truth time from which the error has stayed below the limit
+  for (const auto& p : truth.poses()) {
+    if (p.t < t_event || p.t > t_end) continue;
+    const auto e = estimate.interpolate(p.t);
+    if (!(e && std::hypot(e->x - p.pose.x, e->y - p.pose.y) < limit)) since = NAN;
+    else if (std::isnan(since)) since = p.t;
+  }
+  return std::isnan(since) ? INFINITY : since - t_event;
+}
+
 }  // namespace relock::eval

@@ -24,6 +24,12 @@ struct TrajectoryErrors {
 /// the distance travelled along the truth until then: (travel m, error m).
 std::vector<std::pair<double, double>> error_along_path(const core::Trajectory& estimate, const core::Trajectory& truth);
 
+/// Seconds from `t_event` until the estimate's position error stays below
+/// `limit` at every ground-truth pose up to `t_end` (a kidnap's recovery);
+/// +infinity when it never does, or the estimate ends early.
+double time_to_recover(const core::Trajectory& estimate, const core::Trajectory& truth, double t_event, double t_end,
+                       double limit);
+
 /// nullopt when the estimate covers no ground-truth time.
 std::optional<TrajectoryErrors> trajectory_errors(const core::Trajectory& estimate, const core::Trajectory& truth);
 

@@ -482,11 +482,13 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
   return true;
 }
 
-std::optional<SegmentEstimate> SegmentPoseEstimator::try_global() {
+std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {
   const auto t0 = std::chrono::steady_clock::now();
-  last_attempt_travel_ = at(newest()).travel;
+  if (!check) last_attempt_travel_ = at(newest()).travel;
   ++counts_.global_attempts;
-  const std::size_t first = std::max(search_start_, window_start(newest(), go_.max_travel_m));
+  if (check) ++counts_.checks;
+  const std::size_t first =
+      std::max(check ? suspect_start_ : search_start_, window_start(newest(), go_.max_travel_m));
   const Stretch st = build(first, first, {});
   const core::Pose2D anchor = at(newest()).world;
 
@@ -546,9 +548,21 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global() {
   if (g.found && !(position_std(g.fix.covariance) <= so_.max_position_std)) why = "position std too large";
   est.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!why.empty() || !g.found) {
-    est.reason = "global start: " + why;
+    est.reason = (check ? "check: " : "global start: ") + why;
     ++counts_.rejected[est.reason];
     return est;
+  }
+  if (check) {
+    const Eigen::Vector3d d(g.fix.pose.x - anchor.x, g.fix.pose.y - anchor.y, core::wrap_to_pi(g.fix.pose.yaw - anchor.yaw));
+    if (d.dot((cov_ + g.fix.covariance).ldlt().solve(d)) <= so_.gate_chi2) {
+      est.reason = "check: agrees with the track";
+      return est;
+    }
+    // The tags place the robot elsewhere, sharply and unambiguously: the
+    // track was lost without the phases having said so yet.
+    ++counts_.lost;
+    ++counts_.checks_moved;
+    est.reason = "check: the track was elsewhere";
   }
   move_rigidly(base_, newest(), anchor, g.fix.pose);
   tracking_ = true;
@@ -567,6 +581,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global() {
 void SegmentPoseEstimator::trim() {
   std::size_t keep = tracking_ ? window_start(segment_start_, wo_.length_m) : window_start(newest(), go_.max_travel_m);
   if (tracking_ && wo_.refit == "joint" && !anchors_.empty()) keep = std::min(keep, anchors_.front());
+  if (tracking_ && suspected_) keep = std::min(keep, suspect_start_);
   if (!tracking_) search_start_ = std::max(search_start_, keep);
   const std::size_t from = keep > base_ ? keep - 1 : base_;  // one more: reads interpolate from it
   while (base_ < from) {
@@ -612,12 +627,25 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::add_odometry(double t, cons
       // kidnap): after three tries the search is global again.
       if (out && !out->accepted && relocalizing_ && ++relocal_failures_ >= 3) relocalizing_ = false;
     }
+  } else if (suspected_ && travel - at(suspect_start_).travel >= go_.initial_travel_m) {
+    // One check per suspicion (the segment due now is fitted with the next
+    // sample). Nothing sure: the track stays, and the next suspicion starts
+    // a fresh path (this one may straddle what went wrong).
+    out = try_global(true);
+    suspected_ = false;
   } else if (travel - at(segment_start_).travel >= so_.length_m) {
     out = fit_segment();
     if (tracking_) segment_start_ = newest();
   }
+  if (!tracking_) suspected_ = false;  // lost: the global start searches anyway
   trim();
   return out;
+}
+
+void SegmentPoseEstimator::suspect() {
+  if (!tracking_ || suspected_ || samples_.empty()) return;
+  suspected_ = true;
+  suspect_start_ = newest();
 }
 
 void SegmentPoseEstimator::reanchor(const core::Pose2D& pose, const Eigen::Matrix3d& covariance) {

@@ -80,6 +80,7 @@ struct EstimatorCounts {
   std::size_t segments = 0, accepted = 0;
   std::map<std::string, std::size_t> rejected;  // reason -> count
   std::size_t global_attempts = 0, global_fixes = 0, lost = 0;
+  std::size_t checks = 0, checks_moved = 0;  // global searches on suspicion (suspect()), and those that moved the track
   std::size_t tags_left_out = 0;           // a tag's reads dropped from a fit for their residual
   std::size_t reads_unknown_epc = 0;       // EPCs in no tag list
   std::size_t reads_target = 0;            // target tags' reads (not used for the robot)
@@ -118,6 +119,13 @@ class SegmentPoseEstimator {
   /// Times and poses of the samples the last global fix placed (from its
   /// search start to now): the path before the fix, for a trajectory.
   const std::vector<core::TimedPose2D>& fixed_path() const { return fixed_path_; }
+  /// Another sensor says the pose may be wrong (a fused filter's lidar fit
+  /// collapsed: a kidnap, a crowd). While tracking, a global search then
+  /// runs once on the path from here on, after `initial_travel_m`: a fix
+  /// that disagrees with the track replaces it (returned as a global
+  /// estimate); otherwise the track stays and the next suspicion starts
+  /// afresh. The phases alone need ~0.5 m of path to contradict a track.
+  void suspect();
   /// Moves the window rigidly so that the newest sample is at `pose`
   /// (a filter's estimate, in fused tracking); the estimator is then localized.
   void reanchor(const core::Pose2D& pose, const Eigen::Matrix3d& covariance);
@@ -146,7 +154,7 @@ class SegmentPoseEstimator {
   void place_pending();
   Stretch build(std::size_t first, std::size_t moving_from, const std::vector<char>& skip_reference) const;
   void move_rigidly(std::size_t first, std::size_t last, const core::Pose2D& old_anchor, const core::Pose2D& new_anchor);
-  std::optional<SegmentEstimate> try_global();
+  std::optional<SegmentEstimate> try_global(bool check = false);
   SegmentEstimate fit_segment();
   void grow_covariance(double ds);
   void trim();
@@ -183,6 +191,8 @@ class SegmentPoseEstimator {
   double last_attempt_travel_ = -1e300;
   double retry_m_ = 0.0;  // travel before the next attempt: retry_m, doubled after each failure
   unsigned doubts_ = 0;
+  bool suspected_ = false;       // suspect(): a check is due on the path since suspect_start_
+  std::size_t suspect_start_ = 0;
   Eigen::Matrix3d cov_ = Eigen::Matrix3d::Identity();
   std::vector<core::TimedPose2D> fixed_path_;
   EstimatorCounts counts_;

@@ -16,6 +16,10 @@ void FusionOptions::bind(core::IniSection& s) {
       .add("inject_fraction", inject_fraction, "share of the particles then replaced")
       .add("inject_max_std_m", inject_max_std, "only RFID poses this sharp (position std, m) count towards injecting")
       .add("max_wait_s", max_wait_s, "a segment pose waits at most this for a scan, then the filter predicts alone")
+      .add("suspect_ratio", suspect_ratio,
+           "three scans in a row whose fit at the filter's mean is below this share of the recent average make "
+           "the RFID estimator check its own track (0: never)")
+      .add("suspect_alpha", suspect_alpha, "weight of each scan in that recent average")
       .add("seed_std_xy", seed_std_xy, "m, spread of the particles around the RFID global fix")
       .add_degrees("seed_std_yaw_deg", seed_std_yaw, "heading spread around the RFID global fix");
 }
@@ -33,6 +37,8 @@ void FusionOptions::validate(const std::string& source) const {
   positive("seed_std_yaw_deg", seed_std_yaw);
   if (!(outlier_weight > 0 && outlier_weight < 1)) throw Error(source + ": [fusion] outlier_weight must be in (0, 1)");
   if (!(inject_fraction > 0 && inject_fraction <= 1)) throw Error(source + ": [fusion] inject_fraction must be in (0, 1]");
+  if (!(suspect_ratio >= 0 && suspect_ratio < 1)) throw Error(source + ": [fusion] suspect_ratio must be in [0, 1)");
+  if (!(suspect_alpha > 0 && suspect_alpha <= 1)) throw Error(source + ": [fusion] suspect_alpha must be in (0, 1]");
   if (inject_after < 1) throw Error(source + ": [fusion] inject_after must be >= 1");
 }
 

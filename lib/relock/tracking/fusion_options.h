@@ -20,6 +20,8 @@ struct FusionOptions {
   double inject_fraction = 0.5;    // share of the particles replaced
   double inject_max_std = 0.05;    // m; only RFID poses this sharp (position std) count towards injecting
   double max_wait_s = 0.5;         // a segment pose waits at most this for a scan, then the filter predicts alone
+  double suspect_ratio = 0.5;      // 3 scans in a row fitting worse than this share of the recent average: the estimator checks its track (0: never)
+  double suspect_alpha = 0.05;     // weight of each scan in that average (about the last 20 scans)
   double seed_std_xy = 0.15;       // m, particles around the RFID global fix (global start)
   double seed_std_yaw = 8.0 * M_PI / 180;
 

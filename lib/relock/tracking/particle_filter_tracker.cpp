@@ -44,6 +44,8 @@ struct ParticleFilterTracker::Impl {
   std::optional<core::Pose2D> odo_now, odo_at_update;
   core::Pose2D estimate;
   double w_slow = 0, w_fast = 0;
+  double fit_avg = 0;  // fused: the scans' recent fit at the filter's mean (suspect_ratio)
+  unsigned poor_fits = 0;  // consecutive scans fitting below suspect_ratio of it
   double last_odo_t = -std::numeric_limits<double>::infinity();
   core::Trajectory traj;
   TrackerReport report;
@@ -53,6 +55,7 @@ struct ParticleFilterTracker::Impl {
   struct PendingPose {
     core::PoseMeasurement m;
     core::Pose2D odometry;  // the odometry pose at the measurement's time
+    bool relocalization;    // a global fix of a lost estimator, not a segment
   };
   std::unique_ptr<rfid::SegmentPoseEstimator> rfid;
   RfidFusion fusion;
@@ -234,6 +237,23 @@ struct ParticleFilterTracker::Impl {
     ++report.updates;
 
     const core::Pose2D guess = mean();
+    if (rfid && fusion.fusion.suspect_ratio > 0) {
+      // The scan's fit where the filter is: the geometric mean of the
+      // likelihood field per ray used. ICP's share of matched points cannot
+      // say this: it re-aligns the scan first, and a kidnapped robot's scan
+      // still matches some nearby wall. A fit well below its recent average
+      // (a kidnap, a crowd) makes the RFID estimator check its own track on
+      // the path from here, independently of the filter.
+      const double ll = grid->computeObservationLikelihood(*scan, mrpt::poses::CPose3D(guess.x, guess.y, 0, guess.yaw, 0, 0));
+      const double rays = std::max(1.0, static_cast<double>(valid) / std::max(1u, o.lf_decimation));
+      const double fit = std::exp(ll / rays);
+      const auto& f = fusion.fusion;
+      // Three poor scans in a row (0.6 s at 5 Hz): one is noise (a person
+      // passing, the end of a corridor coming into range).
+      poor_fits = fit_avg > 0 && fit < f.suspect_ratio * fit_avg ? poor_fits + 1 : 0;
+      if (poor_fits >= 3) rfid->suspect();
+      fit_avg = fit_avg == 0 ? fit : fit_avg + f.suspect_alpha * (fit - fit_avg);
+    }
     double goodness = 0;
     // ICP refines one mode: while the particles still spread over several
     // (a global start), it would only reinforce whichever the mean fell in.
@@ -316,7 +336,7 @@ struct ParticleFilterTracker::Impl {
       fc.seeded_from_rfid = true;
       return;
     }
-    pending.push_back({e.measurement(), odometry});
+    pending.push_back({e.measurement(), odometry, e.global});
     // A filter that never updates (no valid scan yet) must not hoard them.
     if (pending.size() > 64) pending.erase(pending.begin());
   }
@@ -348,7 +368,10 @@ struct ParticleFilterTracker::Impl {
           disagreements = 0;
           continue;
         }
-        if (++disagreements >= f.inject_after) {
+        // A lost estimator's new global fix is already the verdict of a
+        // streak of contradicting segments and a search with a margin over
+        // every other place: it injects at once.
+        if (++disagreements >= f.inject_after || p.relocalization) {
           inject_around(z.pose, z.covariance, f.inject_fraction);
           disagreements = 0;
         }

@@ -49,7 +49,10 @@ struct FusionCounts {
 /// predicts alone to take it. A global start seeds from the RFID fix, then
 /// the scans weigh. Lost and found injects around the RFID pose rather than
 /// over the free space, and so do inject_after consecutive rejected RFID
-/// poses. While they agree, the estimator takes its window from the filter.
+/// poses. Scans that stop fitting where the filter is (a kidnap) make the
+/// estimator check its own track with a global search on the path from
+/// there; a relocalized estimator's fix injects at once. While they agree,
+/// the estimator takes its window from the filter.
 class ParticleFilterTracker : public Tracker {
  public:
   /// `start`: the initial pose, or nullopt for a global start.

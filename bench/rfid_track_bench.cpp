@@ -3,7 +3,7 @@
 // error, the global fix's error after 1 m of travel, and timings.
 //
 //   relock_rfid_track_bench SCENARIO.ini [--seeds N] [--set Section.key=value ...]
-//                           [--known-start] [--with-lidar] [--isar] [--run Section.key=value ...]
+//                           [--known-start] [--with-lidar] [--isar] [--run Section.key=value ...] [--trace]
 // --set changes the scenario (simulation), --run the tracker's options
 // ([segment], [window], [global_start], [fusion], [isar]). --with-lidar also runs
 // the lidar-only and the fused particle filters on the scenario's map.
@@ -11,6 +11,9 @@
 // --known-start, else from the segment estimator's global start) and
 // localizes the target tags (Phase ReLock) from its trajectory, the true
 // one and the odometry's.
+// --trace prints every RFID estimate (time, outcome, error, reason). A
+// scenario with [path] kidnap adds each tracker's time to be back within
+// 0.3 m for good.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -64,7 +67,7 @@ int run(int argc, char** argv) {
   }
   std::string scenario_path = argv[1];
   unsigned seeds = 10;
-  bool known_start = false, with_lidar = false, with_isar = false;
+  bool known_start = false, with_lidar = false, with_isar = false, trace = false;
   std::vector<std::string> sets, runs;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -74,6 +77,7 @@ int run(int argc, char** argv) {
     else if (a == "--known-start") known_start = true;
     else if (a == "--with-lidar") with_lidar = true;
     else if (a == "--isar") with_isar = true;
+    else if (a == "--trace") trace = true;
     else {
       std::fprintf(stderr, "error: unknown argument '%s'\n", a.c_str());
       return 2;
@@ -102,8 +106,11 @@ int run(int argc, char** argv) {
               "accept", "reject", "seg_ms", "glob_s", "x_rt");
   std::vector<double> odo_err, rfid_err, rfid_yaw, fix_err, seg_ms, glob_s, rt, lidar_err, fused_err;
   std::vector<double> isar_err, isar_ate, isar_yaw, isar_rt, tags_isar, tags_truth, tags_odo, isar_lr, isar_hr;
+  // ATE RMSE over the whole run, and the time to be back within 0.3 m after each kidnap ([path] kidnap).
+  std::vector<double> odo_rmse, rfid_rmse, lidar_rmse, fused_rmse, rfid_back, lidar_back, fused_back;
+  const auto rmse = [](const std::optional<eval::TrajectoryErrors>& e) { return e ? e->ate_rmse : NAN; };
   std::size_t fixes_ok = 0, fixes = 0, wrong = 0;
-  // Per process: two benches running at once must not simulate into one folder.
+  // One folder per process: benches running side by side must not overwrite each other's recordings.
   const std::string dir = (fs::temp_directory_path() / ("relock_rfid_bench_" + std::to_string(::getpid()))).string();
   for (unsigned seed = 1; seed <= seeds; ++seed) {
     auto args = sets;
@@ -177,7 +184,37 @@ int run(int argc, char** argv) {
                   f / std::min(l, er && er->ate_mean_after_1m ? *er->ate_mean_after_1m : INFINITY));
       lidar_err.push_back(l);
       fused_err.push_back(f);
+      lidar_rmse.push_back(rmse(el));
+      fused_rmse.push_back(rmse(ef));
+      std::printf("        ATE RMSE: odometry %.4f lidar %.4f rfid %.4f fused %.4f\n", rmse(eo), rmse(el), rmse(er), rmse(ef));
     }
+    odo_rmse.push_back(rmse(eo));
+    rfid_rmse.push_back(rmse(er));
+    if (trace)  // each RFID estimate: time, outcome, error against the truth
+      for (const auto& est : rfid.estimates()) {
+        const auto tp = truth.interpolate(est.t);
+        std::printf("        t %7.2f %s %-3s err %6.3f  %s\n", est.t - truth.start_time(), est.global ? "global " : "segment",
+                    est.accepted ? "ok" : "no", tp ? std::hypot(est.pose.x - tp->x, est.pose.y - tp->y) : NAN, est.reason.c_str());
+      }
+    const auto kidnaps = sim::parse_rows(s.path.kidnap, 4);
+    for (std::size_t k = 0; k < kidnaps.size(); ++k) {
+      const double tk = truth.start_time() + kidnaps[k][0];
+      const double tend = k + 1 < kidnaps.size() ? truth.start_time() + kidnaps[k + 1][0] : truth.end_time();
+      const double b_rfid = eval::time_to_recover(rfid.trajectory(), truth, tk, tend, 0.3);
+      rfid_back.push_back(b_rfid);
+      std::printf("        kidnap at %.1f s: back within 0.3 m after rfid %.2f s", kidnaps[k][0], b_rfid);
+      if (lidar) {
+        lidar_back.push_back(eval::time_to_recover(lidar->trajectory(), truth, tk, tend, 0.3));
+        fused_back.push_back(eval::time_to_recover(fused->trajectory(), truth, tk, tend, 0.3));
+        std::printf(" lidar %.2f s fused %.2f s", lidar_back.back(), fused_back.back());
+      }
+      std::printf("\n");
+    }
+    if (const auto* fc = fused ? fused->fusion_counts() : nullptr)
+      std::printf("        fused: %zu RFID poses used (%zu down-weighted), %zu beyond the gate, %zu injections, %zu lidar "
+                  "collapses; estimator: %zu checks (%zu moved the track), %zu lost\n",
+                  fc->used, fc->down_weighted, fc->rejected_gate, fc->injected, fused->report().relocalizations,
+                  fused->rfid_counts()->checks, fused->rfid_counts()->checks_moved, fused->rfid_counts()->lost);
     // The global start's outcome as the acceptance states it: the error
     // once the robot has travelled 1 m (the first fix comes before).
     double fe = NAN, fat = NAN;
@@ -232,9 +269,30 @@ int run(int argc, char** argv) {
                 "(%zu, %zu, %zu seeds); loop's choice: +-%.4f m, +-%.2f deg on average; %.0fx real time\n",
                 mean(isar_ate), mean(isar_err), mean(isar_yaw), mean(tags_isar), mean(tags_truth), mean(tags_odo),
                 tags_isar.size(), tags_truth.size(), tags_odo.size(), mean(isar_lr), mean(isar_hr), mean(isar_rt));
-  if (with_lidar)
+  if (with_lidar) {
     std::printf("mean after 1 m: lidar %.4f  rfid %.4f  fused %.4f   fused / lidar %.2f, fused / rfid %.2f\n", mean(lidar_err),
                 mean(rfid_err), mean(fused_err), mean(fused_err) / mean(lidar_err), mean(fused_err) / mean(rfid_err));
+    std::printf("mean ATE RMSE: odometry %.4f  lidar %.4f  rfid %.4f  fused %.4f\n", mean(odo_rmse), mean(lidar_rmse),
+                mean(rfid_rmse), mean(fused_rmse));
+  }
+  // Times to recover: the mean over the seeds that did, and how many did within 5 s.
+  const auto recovery = [&](const char* name, const std::vector<double>& v) {
+    if (v.empty()) return;
+    std::vector<double> finite;
+    std::size_t within5 = 0;
+    for (double x : v) {
+      if (std::isfinite(x)) finite.push_back(x);
+      within5 += x <= 5.0;
+    }
+    std::printf("after the kidnap, %-6s back within 0.3 m: %zu of %zu within 5 s; mean %.2f s, median %.2f s, worst %.2f s over the %zu that recovered\n",
+                name, within5, v.size(), mean(finite), finite.empty() ? NAN : eval::percentile(finite, 0.5),
+                finite.empty() ? NAN : *std::max_element(finite.begin(), finite.end()), finite.size());
+  };
+  recovery("rfid", rfid_back);
+  recovery("lidar", lidar_back);
+  recovery("fused", fused_back);
+  std::error_code ignored;
+  fs::remove_all(dir, ignored);
   return 0;
 }
 

@@ -71,18 +71,22 @@ struct ParticleFilterTracker::Impl {
   }
 
   void initialize(const mrpt::obs::CObservation2DRangeScan& scan) {
-    if (start) {
-      const std::size_t n = o.particles;
-      pdf.resetDeterministic(mrpt::math::TPose2D(start->x, start->y, start->yaw), n);
-      std::normal_distribution<double> nxy(0.0, o.initial_std_xy), nyaw(0.0, o.initial_std_yaw);
-      for (auto& p : pdf.m_particles) {
-        p.d.x += nxy(rng);
-        p.d.y += nxy(rng);
-        p.d.phi = core::wrap_to_pi(p.d.phi + nyaw(rng));
-        p.log_w = 0;
-      }
-    } else {
+    if (start)
+      initialize_at_start();
+    else
       seed_global(scan);
+    initialized = true;
+  }
+
+  // Particles around the known start, spread by the initial uncertainty.
+  void initialize_at_start() {
+    pdf.resetDeterministic(mrpt::math::TPose2D(start->x, start->y, start->yaw), o.particles);
+    std::normal_distribution<double> nxy(0.0, o.initial_std_xy), nyaw(0.0, o.initial_std_yaw);
+    for (auto& p : pdf.m_particles) {
+      p.d.x += nxy(rng);
+      p.d.y += nxy(rng);
+      p.d.phi = core::wrap_to_pi(p.d.phi + nyaw(rng));
+      p.log_w = 0;
     }
     initialized = true;
   }
@@ -459,6 +463,15 @@ void ParticleFilterTracker::process(const io::RawlogEvent& event) {
       if (std::isfinite(m.last_odo_t) && o->sample.t - m.last_odo_t > 1.0) m.report.warnings["odometry time jumps over 1 s"]++;
       m.last_odo_t = o->sample.t;
       m.odo_now = o->sample.pose;
+      if (!m.initialized && m.start) {
+        // A known start needs no scan: the track begins with the odometry,
+        // and a robot without a lidar (or one still blind) is tracked from
+        // the RFID poses alone.
+        m.initialize_at_start();
+        m.odo_at_update = m.odo_now;
+        m.last_update_t = o->sample.t;
+        m.estimate = m.mean();
+      }
       if (m.rfid) {
         if (auto e = m.rfid->add_odometry(o->sample.t, o->sample.pose)) m.on_segment(*e, o->sample.pose, o->sample.t);
         if (m.initialized && !m.pending.empty() && o->sample.t - m.last_update_t > m.fusion.fusion.max_wait_s)

@@ -61,6 +61,9 @@ int tags_command(const Args& args) {
   std::printf("wrote %s: %zu tags, %zu located, %zu unreliable, %zu not located", out.getValue().c_str(), rows.size(),
               located, unreliable, rows.size() - located - unreliable);
   if (with_error) std::printf("; located targets: median error %.3f m over %zu", eval::percentile(errors, 0.5), with_error);
+  std::vector<double> seconds;
+  for (const auto& res : results) seconds.push_back(res.seconds);
+  if (!seconds.empty()) std::printf("; %.2f ms per tag (median)", 1e3 * eval::percentile(seconds, 0.5));
   std::printf("\n");
   return 0;
 }

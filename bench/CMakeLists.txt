@@ -12,3 +12,8 @@ set_target_properties(relock_slam_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PR
 add_executable(relock_rfid_track_bench rfid_track_bench.cpp)
 target_link_libraries(relock_rfid_track_bench PRIVATE relock::relock)
 set_target_properties(relock_rfid_track_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
+add_executable(relock_adarf_convert adarf_convert.cpp)
+target_link_libraries(relock_adarf_convert PRIVATE relock::relock)
+target_compile_definitions(relock_adarf_convert PRIVATE RELOCK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+set_target_properties(relock_adarf_convert PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

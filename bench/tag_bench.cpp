@@ -4,9 +4,11 @@
 // side-by-side figures; docs/BENCHMARKS.md records them with this command.
 //
 //   relock_tag_bench [--speed] [--adarf DIR] [--corridor RAWLOG_BASE]
+//                    [--adarf-raw DIR [--out /tmp/relock_adarf_raw]]
 #include <opencv2/core/utility.hpp>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +20,7 @@
 #include <set>
 #include <sstream>
 
+#include "adarf.h"
 #include "relock/eval/statistics.h"
 #include "relock/io/antennas_ini.h"
 #include "relock/io/csv_recording.h"
@@ -46,7 +49,7 @@ void speed() {
   std::mt19937_64 rng(1);
   std::normal_distribution<double> noise(0.0, 0.1);
   std::uniform_real_distribution<double> ux(3.0, 7.0), uy(0.3, 1.5);
-  std::vector<double> t_relock, errors;
+  std::vector<double> t_relock, t_no_refine, errors, errors_no_refine, errors_raw;
   rfid::TagReads last;
   Eigen::Vector3d last_tag;
   for (int k = 0; k < 200; ++k) {
@@ -64,9 +67,18 @@ void speed() {
     }
     last = rfid::make_tag_reads("T", s);
     last_tag = tag;
+    // As locate_tags() runs it: compression (timed) and the fit.
     const auto t0 = Clock::now();
-    const auto e = rfid::PhaseReLock().locate(last, 0.8);
+    const auto e = rfid::PhaseReLock().locate(rfid::compress_reads(last), 0.8);
     t_relock.push_back(seconds_since(t0));
+    const auto t1 = Clock::now();
+    rfid::PhaseReLockOptions no_refine;
+    no_refine.coherent_window = 0.0;
+    const auto f = rfid::PhaseReLock(no_refine).locate(rfid::compress_reads(last), 0.8);
+    t_no_refine.push_back(seconds_since(t1));
+    errors_no_refine.push_back((f.position - tag).norm());
+    const auto g = rfid::PhaseReLock().locate(last, 0.8);
+    errors_raw.push_back((g.position - tag).norm());
     errors.push_back((e.position - tag).norm());
   }
   const double relock_median = percentile(t_relock, 0.5);
@@ -74,83 +86,41 @@ void speed() {
   ho.spacing = 0.01;
   const rfid::SearchRegion region{0.0, 0.0, 10.0, 2.5};
   auto t0 = Clock::now();
-  const auto h = rfid::Holographic(ho).locate(last, 0.8, region);
+  const auto h = rfid::Holographic(ho).locate(rfid::compress_reads(last), 0.8, region);
   const double holo = seconds_since(t0);
   cv::setNumThreads(-1);
   t0 = Clock::now();
-  rfid::Holographic(ho).locate(last, 0.8, region);
+  rfid::Holographic(ho).locate(rfid::compress_reads(last), 0.8, region);
   const double holo_all = seconds_since(t0);
-  std::printf("phase relock : median %.3f ms per tag (p95 %.3f ms), median error %.4f m over 200 tags\n",
-              1e3 * relock_median, 1e3 * percentile(t_relock, 0.95), percentile(errors, 0.5));
+  std::printf("phase relock : median %.3f ms per tag (p95 %.3f ms), median error %.4f m over 200 tags; "
+              "without the coherent refinement %.3f ms (error %.4f m); on the raw reads: error %.4f m\n",
+              1e3 * relock_median, 1e3 * percentile(t_relock, 0.95), percentile(errors, 0.5),
+              1e3 * percentile(t_no_refine, 0.5), percentile(errors_no_refine, 0.5), percentile(errors_raw, 0.5));
   std::printf("holographic  : %.3f s per tag on a 10 m x 2.5 m grid at 1 cm (%.3f s on all cores), error %.4f m\n", holo,
               holo_all, (h.position - last_tag).norm());
   std::printf("ratio        : holographic / phase relock = %.0f x (one core each)\n\n", holo / relock_median);
 }
 
 // ---------------------------------------------------------------- AdaRF
-struct Truth {
-  std::string epc;
-  Eigen::Vector3d p;
-};
-
-std::map<std::string, std::vector<Truth>> read_adarf_truth(const std::string& path) {
-  std::map<std::string, std::vector<Truth>> out;
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    std::vector<std::string> f;
-    std::stringstream ss(line);
-    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
-    if (f.size() < 14 || (f[13] != "ok" && f[13] != "extended_end_tag" && f[13] != "ok_3_rows_z_offset")) continue;
-    out[f[0] + "/" + f[1] + "/" + f[2]].push_back({f[3], {std::stod(f[6]), std::stod(f[7]), std::stod(f[8])}});
-  }
-  return out;
-}
+using bench::adarf::Truth;
 
 // One experiment: per aperture stop, channel and tag, the circular mean of
 // the (static) reads becomes one sample at the stop's mean x.
-std::map<std::string, rfid::TagReads> read_adarf_experiment(const fs::path& dir, const std::set<std::string>& epcs) {
+std::map<std::string, rfid::TagReads> read_adarf_experiment(const std::vector<bench::adarf::RawRead>& raw) {
   struct Acc {
     double c = 0, s = 0, rssi = 0, x = 0;
     int n = 0;
   };
   std::map<std::tuple<std::string, int, long long>, Acc> acc;  // (epc, stop, freq)
-  std::map<int, double> stop_x;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    if (e.path().extension() != ".csv") continue;
-    const int stop = std::stoi(e.path().stem().string());
-    std::ifstream in(e.path());
-    std::string line;
-    std::getline(in, line);  // header
-    while (std::getline(in, line)) {
-      // epc,antennaIndex,frequency,time,RSSI,phase,dopplerShift,velocity,x,y,z,angle
-      std::size_t pos[12], n = 0, start = 0;
-      for (std::size_t i = 0; i <= line.size() && n < 12; ++i)
-        if (i == line.size() || line[i] == ',') pos[n++] = start, start = i + 1;
-      if (n < 9) continue;
-      const std::string epc = line.substr(pos[0], pos[1] - pos[0] - 1);
-      if (!epcs.count(epc)) continue;
-      const long long freq = std::atoll(line.c_str() + pos[2]);
-      const double rssi = std::atof(line.c_str() + pos[4]), phase = std::atof(line.c_str() + pos[5]);
-      const double x = std::atof(line.c_str() + pos[8]);
-      auto& a = acc[{epc, stop, freq}];
-      a.c += std::cos(phase), a.s += std::sin(phase), a.rssi += rssi, a.x += x, a.n++;
-    }
+  for (const auto& r : raw) {
+    auto& a = acc[{r.epc, r.stop, r.freq}];
+    a.c += std::cos(r.phase), a.s += std::sin(r.phase), a.rssi += r.rssi, a.x += r.x, a.n++;
   }
-  // Stops in the order of the antenna position (some experiments are
-  // permuted or swept twice): that order is the time of the aperture.
+  const auto rank = bench::adarf::stop_order(raw);
   std::map<std::string, std::vector<rfid::PhaseSample>> samples;
-  std::map<int, double> xs;
-  for (const auto& [key, a] : acc) xs[std::get<1>(key)] = a.x / a.n;
-  std::vector<std::pair<double, int>> order;
-  for (const auto& [stop, x] : xs) order.emplace_back(x, stop);
-  std::sort(order.begin(), order.end());
-  std::map<int, int> rank;
-  for (std::size_t i = 0; i < order.size(); ++i) rank[order[i].second] = static_cast<int>(i);
   for (const auto& [key, a] : acc) {
     rfid::PhaseSample p;
-    p.t = rank[std::get<1>(key)];
+    p.t = rank.at(std::get<1>(key)).first;
     p.antenna = {a.x / a.n, 0.0, 0.0};
     p.boresight = M_PI / 2;
     p.theta = rfid::wrap_phase(std::atan2(a.s, a.c));
@@ -166,7 +136,7 @@ std::map<std::string, rfid::TagReads> read_adarf_experiment(const fs::path& dir,
 
 void adarf(const std::string& root) {
   std::printf("== AdaRF real measurements (%s): one antenna on a 1 m slide, tags 0.45-0.9 m away\n", root.c_str());
-  const auto truth = read_adarf_truth(root + "/ground_truth_tags.csv");
+  const auto truth = bench::adarf::read_truth(root + "/ground_truth_tags.csv");
   const fs::path tmp = fs::temp_directory_path() / "relock_adarf";
   struct Method {
     const char* name;
@@ -186,28 +156,13 @@ void adarf(const std::string& root) {
   fo.min_common = 8;
   fo.segmentation.max_gap_s = 1e9;
   std::size_t experiments = 0;
-  for (const char* split : {"D1_test", "D2_test", "D2_train"}) {
-    const fs::path dir = fs::path(root) / "raw" / split;
-    if (!fs::exists(dir)) continue;
-    std::vector<fs::path> archives;
-    for (const auto& e : fs::directory_iterator(dir))
-      if (e.path().string().size() > 7 && e.path().string().substr(e.path().string().size() - 7) == ".tar.xz")
-        archives.push_back(e.path());
-    std::sort(archives.begin(), archives.end());
-    for (const auto& a : archives) {
-      const std::string name = a.filename().string().substr(0, a.filename().string().size() - 7);
-      const std::string key = std::string(split).substr(1, 1) + "/" + std::string(split).substr(3) + "/" + name;
-      const auto t = truth.find(key);
+  for (const auto& ex : bench::adarf::list_experiments(root, {"D1_test", "D2_test", "D2_train"})) {
+    {
+      const auto t = truth.find(ex.key());
       if (t == truth.end()) continue;
-      fs::remove_all(tmp);
-      fs::create_directories(tmp);
-      if (std::system(("tar xJf '" + a.string() + "' -C '" + tmp.string() + "'").c_str()) != 0) {
-        std::printf("  %s: cannot extract\n", a.c_str());
-        continue;
-      }
       std::set<std::string> epcs;
       for (const auto& tr : t->second) epcs.insert(tr.epc);
-      const auto per_tag = read_adarf_experiment(tmp / name, epcs);
+      const auto per_tag = read_adarf_experiment(bench::adarf::read_raw(ex, tmp, epcs));
       ++experiments;
       // Fingerprinting: every other tag of the row is a reference (leave one out).
       rfid::Fingerprinting fp(fo);
@@ -242,7 +197,6 @@ void adarf(const std::string& root) {
           else m[k].reasons[e[k].reason.substr(0, e[k].reason.find_first_of("0123456789("))]++;
         }
       }
-      fs::remove_all(tmp);
     }
   }
   std::printf("%zu experiments, %zu tags (errors over every tag with an estimate, located or unreliable)\n", experiments,
@@ -259,6 +213,129 @@ void adarf(const std::string& root) {
   std::printf("phase relock, located tags only: median %.3f m, p95 %.3f m over %zu; unreliable because:\n",
               percentile(m[0].err_located, 0.5), percentile(m[0].err_located, 0.95), m[0].err_located.size());
   for (const auto& [why, n] : m[0].reasons) std::printf("  %4zu  %s\n", n, why.c_str());
+  std::printf("\n");
+}
+
+// ---------------------------------------------------------------- AdaRF, raw reads
+// Every raw read of each experiment, converted to relock's input files
+// (bench/adarf.h), read back with the readers `relock tags` uses and
+// localized by the same locate_tags() it calls, with its default options:
+// the figures are those of `relock tags`. Per-tag rows (with Phase
+// ReLock's diagnostics, for the reliability calibration) go to OUT/per_tag.csv.
+void adarf_raw(const std::string& root, const fs::path& out) {
+  std::printf("== AdaRF, every raw read through relock tags' code path (%s -> %s)\n", root.c_str(), out.c_str());
+  const auto truth = bench::adarf::read_truth(root + "/ground_truth_tags.csv");
+  const fs::path tmp = fs::temp_directory_path() / "relock_adarf_extract";
+  fs::create_directories(out);
+  std::ofstream rows((out / "per_tag.csv").string());
+  rows << "split,experiment,epc,method,status,error_m,seconds,n_reads,residual_rad,position_std_m,join_margin,"
+          "one_sided,refine_shift_m,x_est,y_est,farthest_m\n";
+  struct Stats {
+    std::vector<double> err, err_located, err_unreliable, time, farthest;
+    std::size_t located = 0, unreliable = 0, not_located = 0, reads = 0;
+    std::map<std::string, std::size_t> reasons;
+  };
+  // The three methods with relock tags' defaults, then Phase ReLock
+  // variants that show what each of its parts brings.
+  struct Variant {
+    std::string name, method;
+    rfid::TagLocalizationOptions o;
+  };
+  std::vector<Variant> variants;
+  for (const char* m : {"relock", "holographic", "fingerprint"}) {
+    variants.push_back({m, m, {}});
+    variants.back().o.method = rfid::parse_tag_method(m);
+  }
+  variants.push_back({"relock-no-refine", "relock", {}});
+  variants.back().o.relock.coherent_window = 0.0;
+  variants.push_back({"relock-equal-weights", "relock", {}});
+  variants.back().o.compression.floor_phase_std = 1e3;  // every bin weighs the same
+  variants.push_back({"relock-equal-no-refine", "relock", {}});
+  variants.back().o.compression.floor_phase_std = 1e3;
+  variants.back().o.relock.coherent_window = 0.0;
+  const std::size_t n_variants = variants.size();
+  std::map<std::string, std::vector<Stats>> per_split;
+  for (const auto& ex : bench::adarf::list_experiments(root, {"D1_test", "D2_test", "D2_train"})) {
+    const auto t = truth.find(ex.key());
+    if (t == truth.end()) continue;
+    std::set<std::string> epcs;
+    for (const auto& tr : t->second) epcs.insert(tr.epc);
+    const fs::path dir = out / ex.split / ex.name;
+    bench::adarf::write(bench::adarf::convert(bench::adarf::read_raw(ex, tmp, epcs), t->second), dir);
+    const auto reads = io::read_reads_csv((dir / "reads.csv").string());
+    const auto traj = io::read_tum((dir / "trajectory.tum").string());
+    const auto tags = io::read_tags_csv((dir / "tags.csv").string());
+    const auto ant = io::read_antennas_ini((dir / "antennas.ini").string());
+    // Fingerprinting needs references: every tag of the row is one, and
+    // each is localized from the others (locate() skips its own EPC).
+    core::TagMap as_references;
+    for (auto tag : tags.tags()) tag.role = core::TagRole::kReference, as_references.add(tag);
+    auto& split_stats = per_split[ex.split];
+    split_stats.resize(n_variants);
+    for (std::size_t k = 0; k < n_variants; ++k) {
+      const Variant& v = variants[k];
+      const auto results = rfid::locate_tags(reads, traj, ant, v.method == "fingerprint" ? as_references : tags, v.o);
+      if (k < 3) io::write_tag_results((dir / ("tags_" + v.name + ".csv")).string(), rfid::result_rows(results));
+      Stats& st = split_stats[k];
+      for (const auto& r : results) {
+        if (!r.tag.has_xy()) continue;
+        const auto& e = r.estimate;
+        st.time.push_back(r.seconds);
+        st.reads += e.n_reads;
+        double farthest = 0.0;
+        for (const auto& p : traj.poses())
+          farthest = std::max(farthest, (e.position.head<2>() - Eigen::Vector2d(p.pose.x, p.pose.y)).norm());
+        const double err = (e.position.head<2>() - Eigen::Vector2d(*r.tag.x, *r.tag.y)).norm();
+        rows << ex.split << ',' << ex.name << ',' << r.tag.epc << ',' << v.name << ','
+             << rfid::status_text(e.status, "") << ',' << err << ',' << r.seconds << ',' << e.n_reads << ','
+             << e.residual_rms << ',' << e.position_std << ',' << e.join_margin << ',' << e.one_sided << ','
+             << e.refine_shift << ',' << e.position.x() << ',' << e.position.y() << ',' << farthest << '\n';
+        if (e.status == rfid::TagStatus::kNotLocated) {
+          ++st.not_located;
+          st.reasons[e.reason.substr(0, e.reason.find_first_of("0123456789("))]++;
+          continue;
+        }
+        st.err.push_back(err);
+        st.farthest.push_back(farthest);
+        if (e.status == rfid::TagStatus::kLocated) {
+          ++st.located;
+          st.err_located.push_back(err);
+        } else {
+          ++st.unreliable;
+          st.err_unreliable.push_back(err);
+          st.reasons[e.reason.substr(0, e.reason.find_first_of("0123456789("))]++;
+        }
+      }
+    }
+    fs::remove(dir / "reads.csv");  // 20 MB an experiment; the converter rewrites it
+    std::fflush(stdout);
+  }
+  const auto mean = [](const std::vector<double>& v) {
+    double m = 0;
+    for (double x : v) m += x;
+    return v.empty() ? 0.0 : m / v.size();
+  };
+  for (const auto& [split, st] : per_split) {
+    std::printf("%s: %zu tags, %.0f raw reads per tag (mean)\n", split.c_str(), st[0].time.size(),
+                static_cast<double>(st[0].reads) / std::max<std::size_t>(1, st[0].time.size()));
+    std::printf("  %-24s %9s %9s %9s %9s %12s %11s %s\n", "method", "median m", "mean m", "p95 m", "max m",
+                "farthest m", "ms per tag", "located/unreliable/not");
+    for (std::size_t k = 0; k < n_variants; ++k) {
+      const Stats& x = st[k];
+      std::printf("  %-24s %9.3f %9.3f %9.3f %9.3f %12.2f %11.2f %zu/%zu/%zu\n", variants[k].name.c_str(),
+                  percentile(x.err, 0.5),
+                  mean(x.err), percentile(x.err, 0.95), x.err.empty() ? 0.0 : *std::max_element(x.err.begin(), x.err.end()),
+                  x.farthest.empty() ? 0.0 : *std::max_element(x.farthest.begin(), x.farthest.end()),
+                  1e3 * percentile(x.time, 0.5), x.located, x.unreliable, x.not_located);
+    }
+    std::printf("  relock / holographic: median %.2f, mean %.2f, time %.0f x faster\n",
+                percentile(st[0].err, 0.5) / percentile(st[1].err, 0.5), mean(st[0].err) / mean(st[1].err),
+                percentile(st[1].time, 0.5) / percentile(st[0].time, 0.5));
+    std::printf("  relock located: median %.3f m over %zu; unreliable: median %.3f m over %zu\n",
+                percentile(st[0].err_located, 0.5), st[0].err_located.size(), percentile(st[0].err_unreliable, 0.5),
+                st[0].err_unreliable.size());
+    for (const auto& [why, n] : st[0].reasons) std::printf("    %4zu  %s\n", n, why.c_str());
+  }
   std::printf("\n");
 }
 
@@ -327,6 +404,8 @@ int main(int argc, char** argv) {
   const bool all = args.empty();
   if (all || std::find(args.begin(), args.end(), "--speed") != args.end()) speed();
   const std::string ad = all ? "../shared/data/adarf" : value("--adarf");
+  if (const std::string raw = value("--adarf-raw"); !raw.empty())
+    adarf_raw(raw, value("--out").empty() ? fs::temp_directory_path() / "relock_adarf_raw" : fs::path(value("--out")));
   if (!ad.empty() && fs::exists(ad)) adarf(ad);
   const std::string cb = all ? "rawlogs/corridor_bench" : value("--corridor");
   if (!cb.empty() && fs::exists(cb + ".rawlog")) corridor(cb);

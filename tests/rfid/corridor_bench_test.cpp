@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 
 #include "relock/eval/statistics.h"
 #include "relock/io/antennas_ini.h"
@@ -34,7 +35,9 @@ double median(const std::vector<double>& v) { return eval::percentile(v, 0.5); }
 std::vector<double> target_errors(const std::vector<TagResult>& results) {
   std::vector<double> e;
   for (const auto& r : results)
-    if (r.tag.role == core::TagRole::kTarget && r.estimate.status == TagStatus::kLocated)
+    // Only targets with a true position: locate_tags() also localizes every
+    // other EPC read, as a target of unknown position.
+    if (r.tag.role == core::TagRole::kTarget && r.tag.has_xy() && r.estimate.status == TagStatus::kLocated)
       e.push_back((r.estimate.position - Eigen::Vector3d(*r.tag.x, *r.tag.y, *r.tag.z)).norm());
   return e;
 }
@@ -74,6 +77,7 @@ TEST(CorridorBench, PhaseReLockIsNoWorseThanHolographicAtOneCentimetre) {
   const auto a = target_errors(locate_tags(b.rec.reads, b.truth, b.antennas, some, relock));
   const auto h = target_errors(locate_tags(b.rec.reads, b.truth, b.antennas, some, holo));
   ASSERT_GE(h.size(), 20u);
+  std::printf("median error: phase relock %.5f m, holographic %.5f m\n", median(a), median(h));
   EXPECT_LE(median(a), median(h)) << "relock " << median(a) << " holographic " << median(h);
 }
 
@@ -100,7 +104,8 @@ TEST(CorridorBench, TagsSeenOnOneSideOnlyAreNeverConfidentlyWrong) {
   for (const auto& r : results) {
     if (r.estimate.status == TagStatus::kLocated)
       EXPECT_LT((r.estimate.position - Eigen::Vector3d(*r.tag.x, *r.tag.y, *r.tag.z)).norm(), 0.05)
-          << r.tag.epc << " located but wrong";
+          << r.tag.epc << " located but wrong (position std " << r.estimate.position_std << " m, "
+          << r.estimate.reason << ")";
     flagged += r.estimate.status == TagStatus::kUnreliable && r.estimate.one_sided;
   }
   EXPECT_GE(flagged, 2u);

@@ -97,7 +97,7 @@ TEST(PhaseReLock, OneSidedTagsAreFlaggedAndTooFewReadsAreNotLocated) {
   // The antenna stops 0.5 m before the closest approach.
   const TagReads r = synthetic_reads(line(-1.0, 1.5, 0.0, 0.01), 0.8, M_PI / 2, tag, 0.1, rng);
   const TagEstimate e = PhaseReLock().locate(r, 0.8);
-  EXPECT_TRUE(e.one_sided);
+  EXPECT_TRUE(e.one_sided) << e.reason << " at " << e.position.transpose();
   EXPECT_EQ(e.status, TagStatus::kUnreliable);
   EXPECT_NE(e.reason.find("one side"), std::string::npos);
   const TagReads few = synthetic_reads(line(1.9, 2.05, 0.0, 0.01), 0.8, M_PI / 2, tag, 0.1, rng);

@@ -9,12 +9,12 @@ namespace relock::rfid {
 
 PhaseProfile Fingerprinting::profile(const TagReads& reads) const {
   PhaseProfile p;
-  p.reads = reads.samples.size();
+  p.reads = raw_read_count(reads);
   std::vector<PhaseSegment> segs = segment_phase(reads, o_.segmentation);
   std::stable_sort(segs.begin(), segs.end(), [&](const PhaseSegment& a, const PhaseSegment& b) {
     return a.link != b.link ? a.link < b.link : reads.samples[a.index[0]].t < reads.samples[b.index[0]].t;
   });
-  std::map<std::pair<std::pair<int, long long>, long>, std::pair<double, int>> sums;
+  std::map<std::pair<std::pair<int, long long>, long>, std::pair<double, double>> sums;
   const PhaseSegment* prev = nullptr;
   double shift = 0.0;
   for (const auto& s : segs) {
@@ -32,8 +32,9 @@ PhaseProfile Fingerprinting::profile(const TagReads& reads) const {
     const std::pair<int, long long> key{l.port, std::llround(l.freq)};
     for (std::size_t i = 0; i < s.index.size(); ++i) {
       auto& acc = sums[{key, static_cast<long>(std::floor(reads.samples[s.index[i]].t / o_.g))}];
-      acc.first += s.phase[i] + shift;
-      acc.second += 1;
+      const double w = reads.samples[s.index[i]].weight;
+      acc.first += w * (s.phase[i] + shift);
+      acc.second += w;
     }
     prev = &s;
   }
@@ -52,7 +53,7 @@ TagEstimate Fingerprinting::locate(const TagReads& target,
                                    const std::vector<std::pair<core::Tag, PhaseProfile>>& references,
                                    std::optional<double> known_height) const {
   TagEstimate est;
-  if (!start_estimate(target, o_.min_reads, est)) return est;
+  if (!start_estimate(target, o_.min_reads, o_.min_aperture, est)) return est;
   const PhaseProfile mine = profile(target);
   // The distance between two profiles: the time shift that best aligns them
   // (the RMS of their mean-removed difference over common frames is least),

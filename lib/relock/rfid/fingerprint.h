@@ -21,11 +21,13 @@ struct FingerprintOptions {
   double max_rms = 0.8;        // rad; a worse-aligned reference has another phase history
   bool bracket = true;         // the nearest references before and after the target first
   std::size_t min_reads = 20;
+  double min_aperture = 0.05;  // m; antenna positions spanning less: not located
   SegmentationOptions segmentation;
 };
 
 /// A tag's phase fingerprint: per link (antenna port, channel) and time
-/// frame, the mean unwrapped phase relative to the link's lowest frame.
+/// frame, the mean unwrapped phase (weighted by the samples' weights)
+/// relative to the link's lowest frame.
 struct PhaseProfile {
   std::map<std::pair<std::pair<int, long long>, long>, double> frames;  // ((port, freq), frame) -> rad
   std::size_t reads = 0;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <complex>
 #include <mutex>
+#include <nlopt.hpp>
 #include <opencv2/core/utility.hpp>
 
 #include "relock/rfid/phase_model.h"
@@ -26,9 +27,10 @@ SearchRegion default_region(const TagReads& reads, double range) {
 namespace {
 
 struct Prepared {
-  std::vector<double> ax, ay, az, k, theta;
+  std::vector<double> ax, ay, az, k, theta, w;
   std::vector<int> link;
   std::size_t n_links = 0;
+  double total_weight = 0.0;
 };
 
 Prepared prepare(const TagReads& reads) {
@@ -41,6 +43,8 @@ Prepared prepare(const TagReads& reads) {
     p.k.push_back(4.0 * M_PI / wavelength(s.freq));
     p.theta.push_back(s.theta);
     p.link.push_back(s.link);
+    p.w.push_back(s.weight);
+    p.total_weight += s.weight;
   }
   return p;
 }
@@ -51,12 +55,47 @@ double score_at(const Prepared& p, double x, double y, double z, std::vector<dou
   for (std::size_t i = 0; i < p.k.size(); ++i) {
     const double dx = x - p.ax[i], dy = y - p.ay[i], dz = z - p.az[i];
     const double a = p.theta[i] - p.k[i] * std::sqrt(dx * dx + dy * dy + dz * dz);
-    re[p.link[i]] += std::cos(a);
-    im[p.link[i]] += std::sin(a);
+    re[p.link[i]] += p.w[i] * std::cos(a);
+    im[p.link[i]] += p.w[i] * std::sin(a);
   }
   double s = 0.0;
   for (std::size_t l = 0; l < p.n_links; ++l) s += std::hypot(re[l], im[l]);
-  return s / static_cast<double>(p.k.size());
+  return s / p.total_weight;
+}
+
+// The score and its gradient: d|S_l|/dp = sum_i w_i (Im S_l cos a_i -
+// Re S_l sin a_i) / |S_l| * da_i/dp, with da_i/dp = -k_i (p - a_i) / d_i.
+struct Ascent {
+  const Prepared* p = nullptr;
+  Eigen::Vector3d start = Eigen::Vector3d::Zero();
+  bool fit_height = false;
+  mutable std::vector<double> re, im;
+
+  double operator()(const double* x, double* grad) const {
+    const Eigen::Vector3d q(x[0], x[1], fit_height ? x[2] : start.z());
+    const double s = score_at(*p, q.x(), q.y(), q.z(), re, im);
+    if (grad) {
+      Eigen::Vector3d g = Eigen::Vector3d::Zero();
+      for (std::size_t i = 0; i < p->k.size(); ++i) {
+        const int l = p->link[i];
+        const double mag = std::hypot(re[l], im[l]);
+        if (mag < 1e-300) continue;
+        const Eigen::Vector3d diff(q.x() - p->ax[i], q.y() - p->ay[i], q.z() - p->az[i]);
+        const double d = std::max(diff.norm(), 1e-9);
+        const double a = p->theta[i] - p->k[i] * d;
+        const double dscore_da = p->w[i] * (im[l] * std::cos(a) - re[l] * std::sin(a)) / mag;
+        g -= dscore_da * p->k[i] / d * diff;
+      }
+      g /= p->total_weight;
+      // NLopt minimizes: the negated score.
+      for (int k = 0; k < (fit_height ? 3 : 2); ++k) grad[k] = -g[k];
+    }
+    return -s;
+  }
+};
+
+double ascent_objective(unsigned, const double* x, double* grad, void* data) {
+  return (*static_cast<const Ascent*>(data))(x, grad);
 }
 
 struct Best {
@@ -92,9 +131,36 @@ double Holographic::score(const TagReads& reads, const Eigen::Vector3d& x) const
   return score_at(prepare(reads), x.x(), x.y(), x.z(), re, im);
 }
 
+std::pair<Eigen::Vector3d, double> Holographic::refine(const TagReads& reads, const Eigen::Vector3d& start,
+                                                       double window, bool fit_height) const {
+  const Prepared p = prepare(reads);
+  Ascent f;
+  f.p = &p;
+  f.start = start;
+  f.fit_height = fit_height;
+  const unsigned dim = fit_height ? 3 : 2;
+  nlopt::opt opt(nlopt::LD_LBFGS, dim);
+  opt.set_min_objective(ascent_objective, &f);
+  std::vector<double> x{start.x(), start.y(), start.z()}, lo(dim), hi(dim);
+  x.resize(dim);
+  for (unsigned k = 0; k < dim; ++k) lo[k] = x[k] - window, hi[k] = x[k] + window;
+  opt.set_lower_bounds(lo);
+  opt.set_upper_bounds(hi);
+  opt.set_xtol_abs(1e-5);  // 10 um: far below any error a phase fit has
+  opt.set_maxeval(100);
+  double value = 0.0;
+  try {
+    opt.optimize(x, value);
+  } catch (const std::runtime_error&) {
+    // x holds the best point found (roundoff or NLopt's generic failure).
+  }
+  const Eigen::Vector3d q(x[0], x[1], fit_height ? x[2] : start.z());
+  return {q, -f(x.data(), nullptr)};
+}
+
 TagEstimate Holographic::locate(const TagReads& reads, double height, const SearchRegion& r) const {
   TagEstimate est;
-  if (!start_estimate(reads, o_.min_reads, est)) return est;
+  if (!start_estimate(reads, o_.min_reads, o_.min_aperture, est)) return est;
   const Prepared p = prepare(reads);
   Best b;
   if (o_.refine) {

@@ -16,6 +16,7 @@ struct HolographicOptions {
   double coarse = 0.05;
   double range = 2.0;       // default region: this far from the antenna positions along their beams
   std::size_t min_reads = 20;
+  double min_aperture = 0.05;  // m; antenna positions spanning less: not located
 };
 
 /// The region a tag can be in: the antenna positions that read it, extended
@@ -25,7 +26,8 @@ SearchRegion default_region(const TagReads& reads, double range);
 /// Holographic (SAR) localization: the cell maximizing
 /// sum_links |sum_i exp(j (theta_i - 4 pi / lambda_i |a_i - x|))|, each
 /// link (antenna port, channel) with its own phase reference, as the
-/// multi-antenna variant does. Cells in parallel.
+/// multi-antenna variant does. Each read (or compressed sample) counts with
+/// its weight. Cells in parallel.
 class Holographic {
  public:
   explicit Holographic(HolographicOptions options = {}) : o_(options) {}
@@ -35,6 +37,13 @@ class Holographic {
   }
   /// The score of one position (normalized: 1 for a perfect phase match).
   double score(const TagReads& reads, const Eigen::Vector3d& x) const;
+
+  /// The local maximum of the score nearest `start`, within `window` metres
+  /// of it in x and y (and z when `fit_height`): a gradient ascent
+  /// (L-BFGS, analytic gradient), for the final coherent refinement of a
+  /// Phase ReLock solution. Returns the position and its score.
+  std::pair<Eigen::Vector3d, double> refine(const TagReads& reads, const Eigen::Vector3d& start, double window,
+                                            bool fit_height) const;
 
  private:
   HolographicOptions o_;

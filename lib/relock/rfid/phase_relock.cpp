@@ -4,9 +4,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <nlopt.hpp>
 #include <sstream>
 
+#include "relock/rfid/holographic.h"
 #include "relock/rfid/phase_model.h"
 
 namespace relock::rfid {
@@ -19,38 +21,55 @@ struct Problem {
   std::vector<std::size_t> sample;
   std::vector<double> theta;
   std::vector<double> wavenumber;  // 4 pi / lambda
+  std::vector<double> weight;
   std::size_t n_links = 0;
   int dim = 2;
   double z = 0.0;  // fixed height when dim == 2
-  mutable std::vector<double> residual, link_sum;
-  mutable std::vector<std::size_t> link_count;
+  std::vector<double> lower, upper;  // box bounds of the fitted coordinates
+  mutable std::vector<double> residual, link_sum, link_weight;
 
   void add(std::size_t i, double th) {
     sample.push_back(i);
     theta.push_back(th);
     wavenumber.push_back(4.0 * M_PI / wavelength(reads->samples[i].freq));
+    weight.push_back(reads->samples[i].weight);
   }
   void pop(std::size_t n) {
     sample.resize(sample.size() - n);
     theta.resize(theta.size() - n);
     wavenumber.resize(wavenumber.size() - n);
+    weight.resize(weight.size() - n);
+  }
+  double total_weight() const {
+    double w = 0.0;
+    for (double v : weight) w += v;
+    return w;
+  }
+  std::size_t raw_reads() const {
+    std::size_t n = 0;
+    for (std::size_t i : sample) n += reads->samples[i].n_reads;
+    return n;
+  }
+  Eigen::Vector3d clamp(Eigen::Vector3d p) const {
+    for (int k = 0; k < dim; ++k) p[k] = std::clamp(p[k], lower[k], upper[k]);
+    return p;
   }
   Eigen::Vector3d point(const double* x) const { return {x[0], x[1], dim == 3 ? x[2] : z}; }
 
-  // The offsets c_link at `p`: the mean of k d - theta' over each link, negated.
+  // The offsets c_link at `p`: the weighted mean of k d - theta' over each link, negated.
   void offsets(const Eigen::Vector3d& p, std::vector<double>& c) const {
     link_sum.assign(n_links, 0.0);
-    link_count.assign(n_links, 0);
+    link_weight.assign(n_links, 0.0);
     residual.resize(sample.size());
     for (std::size_t i = 0; i < sample.size(); ++i) {
       const auto& s = reads->samples[sample[i]];
       residual[i] = wavenumber[i] * (s.antenna - p).norm() - theta[i];
-      link_sum[s.link] += residual[i];
-      link_count[s.link]++;
+      link_sum[s.link] += weight[i] * residual[i];
+      link_weight[s.link] += weight[i];
     }
     c.assign(n_links, 0.0);
     for (std::size_t l = 0; l < n_links; ++l)
-      if (link_count[l]) c[l] = -link_sum[l] / static_cast<double>(link_count[l]);
+      if (link_weight[l] > 0) c[l] = -link_sum[l] / link_weight[l];
   }
 
   double cost(const double* x, double* grad) const {
@@ -62,12 +81,12 @@ struct Problem {
     for (std::size_t i = 0; i < sample.size(); ++i) {
       const auto& s = reads->samples[sample[i]];
       const double e = residual[i] + c[s.link];
-      f += e * e;
+      f += weight[i] * e * e;
       if (grad) {
         const Eigen::Vector3d diff = p - s.antenna;
         const double d = std::max(diff.norm(), 1e-9);
         // The offsets' own derivative terms sum to zero per link (they are optimal).
-        g += 2.0 * e * wavenumber[i] / d * diff;
+        g += 2.0 * weight[i] * e * wavenumber[i] / d * diff;
       }
     }
     if (grad)
@@ -88,11 +107,14 @@ struct Fit {
 Fit fit(const Problem& pb, const Eigen::Vector3d& start, int max_evaluations) {
   nlopt::opt opt(nlopt::LD_LBFGS, static_cast<unsigned>(pb.dim));
   opt.set_min_objective(objective, const_cast<Problem*>(&pb));
+  opt.set_lower_bounds(pb.lower);
+  opt.set_upper_bounds(pb.upper);
   opt.set_xtol_abs(1e-7);
   opt.set_ftol_rel(1e-12);
   opt.set_maxeval(max_evaluations);
-  std::vector<double> x{start.x(), start.y()};
-  if (pb.dim == 3) x.push_back(start.z());
+  const Eigen::Vector3d inside = pb.clamp(start);
+  std::vector<double> x{inside.x(), inside.y()};
+  if (pb.dim == 3) x.push_back(inside.z());
   double f = 0.0;
   try {
     opt.optimize(x, f);
@@ -162,7 +184,7 @@ TagEstimate PhaseReLock::locate_from(const TagReads& reads, std::optional<double
 TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_height,
                              const Eigen::Vector3d* given_start) const {
   TagEstimate est;
-  if (!start_estimate(reads, o_.min_reads, est)) return est;
+  if (!start_estimate(reads, o_.min_reads, o_.min_aperture, est)) return est;
   const auto not_located = [&](const std::string& why) {
     est.status = TagStatus::kNotLocated;
     est.reason = why;
@@ -171,7 +193,8 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
   if (reads.links.size() < o_.min_links) return not_located("too few links");
   const std::vector<PhaseSegment> segs = segment_phase(reads, o_.segmentation);
   std::size_t in_segments = 0;
-  for (const auto& s : segs) in_segments += s.index.size();
+  for (const auto& s : segs)
+    for (std::size_t i : s.index) in_segments += reads.samples[i].n_reads;
   if (in_segments < o_.min_reads) return not_located("too few reads in gap-free segments");
   est.n_segments = segs.size();
 
@@ -189,6 +212,17 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
   const PhaseSample& closest = reads.samples[s0.index[at_min]];
   const Eigen::Vector3d beam(std::cos(closest.boresight), std::sin(closest.boresight), 0.0);
 
+  // Where the antennas that read the tag could read it: within max_range of
+  // every antenna position, a box around the intersection of those balls.
+  Eigen::Vector3d box_lo = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+  Eigen::Vector3d box_hi = -box_lo;
+  for (const auto& s : reads.samples) {
+    box_lo = box_lo.cwiseMax(s.antenna - Eigen::Vector3d::Constant(o_.max_range));
+    box_hi = box_hi.cwiseMin(s.antenna + Eigen::Vector3d::Constant(o_.max_range));
+  }
+  if ((box_lo.array() > box_hi.array()).any())
+    return not_located("antenna positions farther apart than twice the read range (" + fmt(o_.max_range) + " m)");
+
   const auto solve = [&](int dim, double z) {
     double min_margin = std::numeric_limits<double>::infinity();
     Problem pb;
@@ -196,6 +230,8 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
     pb.n_links = reads.links.size();
     pb.dim = dim;
     pb.z = z;
+    pb.lower.assign(box_lo.data(), box_lo.data() + dim);
+    pb.upper.assign(box_hi.data(), box_hi.data() + dim);
     for (std::size_t i = 0; i < s0.index.size(); ++i) pb.add(s0.index[i], s0.phase[i]);
     std::vector<bool> link_active(reads.links.size(), false);
     link_active[s0.link] = true;
@@ -254,13 +290,13 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
       }
       std::vector<double> c;
       pb.offsets(best.p, c);
-      double mean_theta = 0, mean_model = 0;
+      double mean_theta = 0, mean_model = 0, n = 0;
       for (std::size_t i = 0; i < sj.index.size(); ++i) {
         const auto& s = reads.samples[sj.index[i]];
-        mean_theta += sj.phase[i];
-        mean_model += 4.0 * M_PI / wavelength(s.freq) * (s.antenna - best.p).norm() + c[sj.link];
+        mean_theta += s.weight * sj.phase[i];
+        mean_model += s.weight * (4.0 * M_PI / wavelength(s.freq) * (s.antenna - best.p).norm() + c[sj.link]);
+        n += s.weight;
       }
-      const double n = static_cast<double>(sj.index.size());
       const long k0 = std::lround((mean_theta / n - mean_model / n) / (2.0 * M_PI));
       Fit chosen;
       long chosen_k = k0;
@@ -299,9 +335,10 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
     for (std::size_t i = 0; i < N; ++i) {
       const auto& s = reads.samples[p.sample[i]];
       const Eigen::Vector3d diff = f.p - s.antenna;
-      const Eigen::Vector3d dr = p.wavenumber[i] / std::max(diff.norm(), 1e-9) * diff;
+      const double sw = std::sqrt(p.weight[i]);
+      const Eigen::Vector3d dr = sw * p.wavenumber[i] / std::max(diff.norm(), 1e-9) * diff;
       for (std::size_t k = 0; k < P; ++k) J(i, k) = dr[k];
-      J(i, P + s.link) = 1.0;
+      J(i, P + s.link) = sw;
     }
     std::vector<bool> used(L, false);
     for (std::size_t i = 0; i < N; ++i) used[reads.samples[p.sample[i]].link] = true;
@@ -324,7 +361,7 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
         eig.eigenvectors().transpose();
     cov.setZero();
     cov.topLeftCorner(P, P) = s2 * inv.topLeftCorner(P, P);
-    rms = std::sqrt(f.cost / static_cast<double>(N));
+    rms = std::sqrt(f.cost / p.total_weight());
   };
   Eigen::Matrix3d cov;
   double rms = 0;
@@ -337,15 +374,43 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
     est.height_estimated = false;
     est.reason = "height not observable, assumed " + fmt(o_.default_height) + " m";
   }
+  if (o_.coherent_window > 0) {
+    // The final coherent refinement: the holographic score's local maximum
+    // next to the fit. Its loss is bounded per read (a read off by pi costs
+    // what one off by 2 pi does), where the quadratic loss on unwrapped
+    // phase lets multipath fades and unwrapping slips pull the fit.
+    HolographicOptions ho;
+    const auto refined = Holographic(ho).refine(reads, best.p, o_.coherent_window, est.height_estimated);
+    std::vector<double> x(refined.first.data(), refined.first.data() + pb.dim);
+    est.refine_shift = (refined.first - best.p).norm();
+    best.p = refined.first;
+    best.cost = pb.cost(x.data(), nullptr);
+    covariance(pb, best, cov, rms);
+  }
   est.position = best.p;
   est.covariance = cov;
   est.residual_rms = rms;
   est.cost = best.cost;
-  est.n_reads = pb.sample.size();
+  est.n_reads = pb.raw_reads();
+
+  // Where no antenna that read the tag could have read it: not a result.
+  {
+    double farthest = 0.0, facing = 0.0, total = 0.0;
+    for (const auto& s : reads.samples) {
+      const Eigen::Vector3d to_tag = best.p - s.antenna;
+      farthest = std::max(farthest, to_tag.norm());
+      facing += s.weight * (to_tag.x() * std::cos(s.boresight) + to_tag.y() * std::sin(s.boresight) >= 0);
+      total += s.weight;
+    }
+    if (farthest > o_.max_range)
+      return not_located("beyond the read range (" + fmt(farthest) + " m from an antenna position that read it > " +
+                         fmt(o_.max_range) + " m)");
+    if (facing < 0.5 * total) return not_located("behind the antennas that read it");
+  }
 
   // Seen on both sides of the closest approach: before and after it in time,
-  // reads whose distance to the estimate exceeds the closest by a quarter
-  // wavelength (a phase change of pi), so the V of the phase curve is there.
+  // reads whose distance to the estimate exceeds the closest by
+  // one_sided_rise wavelengths, so the V of the phase curve is there.
   {
     std::size_t imin = 0;
     std::vector<double> d(pb.sample.size());
@@ -354,7 +419,7 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
       if (d[i] < d[imin]) imin = i;
     }
     const double t_min = reads.samples[pb.sample[imin]].t;
-    const double rise = wavelength(closest.freq) / 4;
+    const double rise = wavelength(closest.freq) * o_.one_sided_rise;
     bool before = false, after = false;
     for (std::size_t i = 0; i < pb.sample.size(); ++i) {
       if (d[i] < d[imin] + rise) continue;
@@ -367,8 +432,9 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
   if (!(rms <= o_.max_residual_rms)) doubts.push_back("residual " + fmt(rms) + " rad");
   if (join_margin < o_.min_join_margin) doubts.push_back("ambiguous unwrapping (2 pi join margin " + fmt(join_margin) + ")");
   const double worst_std = std::sqrt(std::max(cov.topLeftCorner(2, 2).eigenvalues().real().maxCoeff(), 0.0));
+  est.position_std = worst_std;
+  est.join_margin = join_margin;
   if (!(worst_std <= o_.max_position_std)) doubts.push_back("position std " + fmt(worst_std) + " m");
-  if ((best.p - closest.antenna).dot(beam) < 0) doubts.push_back("behind the antenna that read it");
   est.status = doubts.empty() ? TagStatus::kLocated : TagStatus::kUnreliable;
   for (const auto& d : doubts) est.reason += (est.reason.empty() ? "" : "; ") + d;
   return est;

@@ -14,13 +14,19 @@ struct PhaseReLockOptions {
   SegmentationOptions segmentation;
   std::size_t min_reads = 20;        // fewer: not located
   std::size_t min_links = 1;
+  double min_aperture = 0.05;        // m; antenna positions spanning less: not located
+  double max_range = 6.0;            // m; no antenna reads a passive tag farther: the fit stays within it, beyond is not located
+  double coherent_window = 0.05;     // m; the final coherent refinement's window around the fit (0: none)
   double default_height = 0.8;       // m, when the height is unknown and unobservable
   double max_height_std = 0.1;       // m; a worse-determined height is assumed instead
-  double max_position_std = 0.10;    // m; above: unreliable
-  double max_residual_rms = 0.6;     // rad; above: unreliable (a wrong unwrapping or a bad trajectory)
+  // The reliability tests, calibrated on AdaRF's real reads (docs/BENCHMARKS.md):
+  double max_position_std = 0.04;    // m; above: unreliable
+  double max_residual_rms = 1.0;     // rad; above: unreliable (a wrong unwrapping or a bad trajectory; real
+                                     // multipath leaves up to ~0.8 rad on right fits)
   double start_range = 0.5;          // m, when the phase curvature gives no start distance
   std::vector<double> start_ranges{0.3, 0.6, 1.0, 1.6};  // further starts along the beam, m
   double min_phase_std = 0.02;       // rad, floor of the residual std in the covariance
+  double one_sided_rise = 0.0625;    // wavelengths (a pi / 4 phase rise) the distance must rise on both sides of the closest approach
   double min_join_margin = 25.0;     // cost gap, in noise variances, between the best 2 pi k of a join and the next
   int max_evaluations = 400;         // per fit
 };
@@ -31,7 +37,13 @@ struct PhaseReLockOptions {
 /// position t and one offset per link, with NLopt (L-BFGS) and an analytic
 /// gradient. The offsets are eliminated in closed form (for a given t the
 /// best offset of a link is the mean residual of its reads), so NLopt
-/// searches only the 2 or 3 coordinates of t.
+/// searches only the 2 or 3 coordinates of t. Every read (or compressed
+/// sample) counts with its weight. The fit is bounded to where the
+/// antennas that read the tag could read it (max_range), and a solution
+/// outside their range or behind them is not located. A final coherent
+/// refinement (the holographic score's local maximum within
+/// coherent_window) makes the estimate robust to the reads that a
+/// quadratic loss on unwrapped phase overweights (docs/DESIGN.md).
 class PhaseReLock {
  public:
   explicit PhaseReLock(PhaseReLockOptions options = {}) : o_(options) {}

@@ -1,5 +1,7 @@
 #include "relock/rfid/tag_estimate.h"
 
+#include <sstream>
+
 #include "relock/rfid/tag_reads.h"
 
 namespace relock::rfid {
@@ -12,14 +14,24 @@ std::string status_text(TagStatus status, const std::string& reason) {
   }
 }
 
-bool start_estimate(const TagReads& reads, std::size_t min_reads, TagEstimate& est) {
+bool start_estimate(const TagReads& reads, std::size_t min_reads, double min_aperture, TagEstimate& est) {
   est.epc = reads.epc;
-  est.n_reads = reads.samples.size();
+  est.n_reads = raw_read_count(reads);
   est.n_links = reads.links.size();
-  if (reads.samples.size() >= min_reads) return true;
   est.status = TagStatus::kNotLocated;
-  est.reason = "too few reads (" + std::to_string(reads.samples.size()) + " < " + std::to_string(min_reads) + ")";
-  return false;
+  if (est.n_reads < min_reads) {
+    est.reason = "too few reads (" + std::to_string(est.n_reads) + " < " + std::to_string(min_reads) + ")";
+    return false;
+  }
+  const double extent = aperture_extent(reads);
+  if (!(extent >= min_aperture)) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "read from one antenna position only (aperture " << extent << " m < " << min_aperture << " m)";
+    est.reason = os.str();
+    return false;
+  }
+  return true;
 }
 
 }  // namespace relock::rfid

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <map>
 
 #include "relock/core/error.h"
 
@@ -18,7 +19,14 @@ std::vector<TagResult> locate_tags(const std::vector<core::RfidRead>& reads, con
                                    const core::AntennaMounts& mounts, const core::TagMap& tags,
                                    const TagLocalizationOptions& o,
                                    const std::function<void(std::size_t, std::size_t)>& progress) {
-  const auto per_tag = assemble_tag_reads(reads, trajectory, mounts);
+  auto per_tag = assemble_tag_reads(reads, trajectory, mounts);
+  std::map<std::string, double> compress_seconds;
+  if (o.compress)
+    for (auto& [epc, r] : per_tag) {
+      const auto t0 = std::chrono::steady_clock::now();
+      r = compress_reads(r, o.compression);
+      compress_seconds[epc] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
   std::vector<core::Tag> all = tags.tags();
   for (const auto& [epc, r] : per_tag)
     if (!tags.find(epc)) all.push_back({epc, std::nullopt, std::nullopt, std::nullopt, core::TagRole::kTarget});
@@ -50,6 +58,7 @@ std::vector<TagResult> locate_tags(const std::vector<core::RfidRead>& reads, con
       res.estimate = fingerprinting.locate(it->second, references, tag.z);
     }
     res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (const auto c = compress_seconds.find(tag.epc); c != compress_seconds.end()) res.seconds += c->second;
     out.push_back(std::move(res));
     if (progress) progress(i + 1, all.size());
   }

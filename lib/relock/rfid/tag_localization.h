@@ -23,6 +23,8 @@ TagMethod parse_tag_method(const std::string& name);
 
 struct TagLocalizationOptions {
   TagMethod method = TagMethod::kReLock;
+  bool compress = true;  // every method fits compressed reads (compress_reads), not the raw ones
+  ReadCompressionOptions compression;
   PhaseReLockOptions relock;
   HolographicOptions holographic;
   FingerprintOptions fingerprint;
@@ -37,6 +39,8 @@ struct TagResult {
 /// Localizes every tag of `tags` (and every EPC that was read but is not in
 /// `tags`, as a target of unknown position) from the reads and an antenna
 /// trajectory. Tags that were never read are "not located: no reads".
+/// Each tag's reads are compressed first (options.compress), the same for
+/// every method; a tag's `seconds` include that.
 /// `progress` (may be empty) gets (done, total).
 std::vector<TagResult> locate_tags(const std::vector<core::RfidRead>& reads, const core::Trajectory& trajectory,
                                    const core::AntennaMounts& mounts, const core::TagMap& tags,

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "relock/core/error.h"
+#include "relock/rfid/phase_model.h"
+
 namespace relock::rfid {
 
 TagReads make_tag_reads(std::string epc, std::vector<PhaseSample> samples) {
@@ -12,6 +15,15 @@ TagReads make_tag_reads(std::string epc, std::vector<PhaseSample> samples) {
   std::vector<Eigen::Vector3d> last;
   std::vector<double> travel;
   for (auto& s : samples) {
+    // A read the models cannot use is refused, never fitted.
+    if (!(s.theta >= 0.0 && s.theta < 2.0 * M_PI))
+      throw Error("tag " + out.epc + ": read at t=" + std::to_string(s.t) + " has phase " + std::to_string(s.theta) +
+                  " outside [0, 2*pi)");
+    if (!(s.freq > 0.0) || !std::isfinite(s.freq))
+      throw Error("tag " + out.epc + ": read at t=" + std::to_string(s.t) + " has frequency " + std::to_string(s.freq) +
+                  " Hz, not positive");
+    if (!std::isfinite(s.t) || !s.antenna.allFinite())
+      throw Error("tag " + out.epc + ": read with a non-finite time or antenna position");
     auto it = std::find_if(out.links.begin(), out.links.end(),
                            [&](const Link& l) { return l.port == s.port && l.freq == s.freq; });
     if (it == out.links.end()) {
@@ -27,6 +39,83 @@ TagReads make_tag_reads(std::string epc, std::vector<PhaseSample> samples) {
   }
   out.samples = std::move(samples);
   return out;
+}
+
+namespace {
+
+// The reads of one link gathered into one bin.
+struct Bin {
+  Eigen::Vector3d antenna = Eigen::Vector3d::Zero();
+  double cos_sum = 0, sin_sum = 0, bore_cos = 0, bore_sin = 0, rssi = 0;
+  double start_travel = 0, last_t = 0;
+  std::size_t n = 0;
+  const PhaseSample* first = nullptr;
+
+  void add(const PhaseSample& s) {
+    if (n == 0) first = &s, start_travel = s.travel;
+    // A sample may already stand for several reads: it counts as many.
+    const double m = static_cast<double>(s.n_reads);
+    antenna += m * s.antenna;
+    cos_sum += m * std::cos(s.theta), sin_sum += m * std::sin(s.theta);
+    bore_cos += std::cos(s.boresight), bore_sin += std::sin(s.boresight);
+    rssi += m * s.rssi;
+    last_t = last_read_time(s);
+    n += s.n_reads;
+  }
+
+  PhaseSample sample(const ReadCompressionOptions& o) const {
+    const double m = static_cast<double>(n);
+    PhaseSample p = *first;
+    p.antenna = antenna / m;
+    p.span = last_t - first->t;
+    p.theta = wrap_phase(std::atan2(sin_sum, cos_sum));
+    p.boresight = std::atan2(bore_sin, bore_cos);
+    p.rssi = rssi / m;
+    p.n_reads = n;
+    // -2 ln R is the variance of a wrapped normal whose mean resultant
+    // length is R; n / (n - 1) undoes the small-sample bias of R.
+    const double resultant = std::hypot(cos_sum, sin_sum) / m;
+    p.phase_var = n >= 2 ? -2.0 * std::log(std::max(resultant, 1e-12)) * m / (m - 1.0)
+                         : o.read_phase_std * o.read_phase_std;
+    p.weight = 1.0 / (p.phase_var / m + o.floor_phase_std * o.floor_phase_std);
+    return p;
+  }
+};
+
+}  // namespace
+
+TagReads compress_reads(const TagReads& reads, const ReadCompressionOptions& o) {
+  std::vector<Bin> open(reads.links.size());
+  std::vector<PhaseSample> out;
+  for (const auto& s : reads.samples) {
+    Bin& b = open[s.link];
+    const double length = o.bin_wavelengths * wavelength(reads.links[s.link].freq);
+    if (b.n > 0 && (s.travel - b.start_travel >= length || s.t - b.last_t > o.max_gap_s)) {
+      out.push_back(b.sample(o));
+      b = Bin();
+    }
+    b.add(s);
+  }
+  for (const auto& b : open)
+    if (b.n > 0) out.push_back(b.sample(o));
+  double mean_weight = 0.0;
+  for (const auto& p : out) mean_weight += p.weight;
+  mean_weight /= std::max<std::size_t>(out.size(), 1);
+  for (auto& p : out) p.weight /= mean_weight;
+  return make_tag_reads(reads.epc, std::move(out));
+}
+
+std::size_t raw_read_count(const TagReads& reads) {
+  std::size_t n = 0;
+  for (const auto& s : reads.samples) n += s.n_reads;
+  return n;
+}
+
+double aperture_extent(const TagReads& reads) {
+  if (reads.samples.empty()) return 0.0;
+  Eigen::Vector3d lo = reads.samples.front().antenna, hi = lo;
+  for (const auto& s : reads.samples) lo = lo.cwiseMin(s.antenna), hi = hi.cwiseMax(s.antenna);
+  return (hi - lo).norm();
 }
 
 std::map<std::string, TagReads> assemble_tag_reads(const std::vector<core::RfidRead>& reads,

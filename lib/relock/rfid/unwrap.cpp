@@ -58,7 +58,7 @@ std::vector<PhaseSegment> segment_phase(const TagReads& reads, const Segmentatio
     for (std::size_t k = 1; k <= idx.size(); ++k) {
       const bool split = k == idx.size() || [&] {
         const auto &a = reads.samples[idx[k - 1]], &b = reads.samples[idx[k]];
-        return b.t - a.t > o.max_gap_s || b.travel - a.travel > o.max_gap_m;
+        return b.t - last_read_time(a) > o.max_gap_s || b.travel - a.travel > o.max_gap_m;
       }();
       if (!split) continue;
       if (k - start >= o.min_reads) {

@@ -1,0 +1,196 @@
+// Read compression, physical bounds and bad input of the three tag localizers.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "relock/core/error.h"
+#include "relock/eval/statistics.h"
+#include "relock/rfid/phase_model.h"
+#include "relock/rfid/tag_localization.h"
+#include "rfid/synthetic.h"
+
+namespace relock::rfid {
+namespace {
+
+using test::line;
+using test::multipath_reads;
+using test::synthetic_reads;
+
+// Reads of one tag by an antenna standing still at (x, 0, 0.8), facing +y.
+std::vector<PhaseSample> standing_reads(std::size_t n, double x, const Eigen::Vector3d& tag, double sigma,
+                                        std::mt19937_64& rng, double t0 = 0.0) {
+  std::normal_distribution<double> noise(0.0, sigma);
+  std::vector<PhaseSample> s(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    s[i].t = t0 + 1e-4 * i;
+    s[i].antenna = {x, 0.0, 0.8};
+    s[i].boresight = M_PI / 2;
+    s[i].freq = 866.9e6;
+    s[i].theta = wrap_phase(round_trip_phase((s[i].antenna - tag).norm(), s[i].freq) + noise(rng));
+  }
+  return s;
+}
+
+TEST(CompressReads, OneBinPerLinkAndLambdaOver32OfTravel) {
+  std::mt19937_64 rng(11);
+  const Eigen::Vector3d tag(1.5, 0.8, 0.8);
+  // 3 m at 1 mm: 3001 reads.
+  const TagReads raw = synthetic_reads(line(0.0, 3.0, 0.0, 0.001), 0.8, M_PI / 2, tag, 0.1, rng, 866.9e6, 1.234, 0.001);
+  const TagReads c = compress_reads(raw);
+  const double bin = wavelength(866.9e6) / 32;
+  // A bin closes at the first read at least `bin` from its first read: with
+  // reads 1 mm apart, every bin spans ceil(bin / 1 mm) mm.
+  const double per_bin = std::ceil(bin / 0.001 - 1e-9) * 0.001;
+  EXPECT_NEAR(static_cast<double>(c.samples.size()), std::ceil(3.0 / per_bin), 1.0);
+  EXPECT_EQ(raw_read_count(c), raw.samples.size());
+  double mean_w = 0;
+  for (const auto& s : c.samples) mean_w += s.weight;
+  EXPECT_NEAR(mean_w / c.samples.size(), 1.0, 1e-12);
+  // Near the closest approach the phase hardly changes across a bin, so
+  // the bins' phase variance is the read noise's (0.1 rad): the mean over
+  // the ~18 bins within 0.1 m, ~200 reads, has a sampling error of
+  // 0.1 / sqrt(2 * 200) = 0.005 on the std; 3 of those.
+  double var = 0;
+  int n_var = 0;
+  for (const auto& s : c.samples)
+    if (std::abs(s.antenna.x() - tag.x()) < 0.1) var += s.phase_var, ++n_var;
+  EXPECT_NEAR(std::sqrt(var / n_var), 0.1, 0.015);
+  // The fit on the bins finds what the fit on the reads finds (to a tenth
+  // of the error the read noise gives, ~1 mm here).
+  const TagEstimate a = PhaseReLock().locate(raw, 0.8), b = PhaseReLock().locate(c, 0.8);
+  EXPECT_LT((a.position - tag).norm(), 0.01);
+  EXPECT_LT((b.position - a.position).norm(), 0.002);
+  EXPECT_EQ(b.n_reads, raw.samples.size());
+}
+
+TEST(CompressReads, AStandingAntennaIsOneBoundedSampleAndTheCircularMeanIsRightAtTheWrap) {
+  std::mt19937_64 rng(12);
+  // A tag whose phase at the antenna is ~0 = 2 pi: reads on both sides of the wrap.
+  const Eigen::Vector3d tag(0.0, 1.0, 0.8);
+  std::vector<PhaseSample> s = standing_reads(100000, 0.0, tag, 0.1, rng);
+  const double truth = wrap_phase(round_trip_phase(1.0, 866.9e6));
+  for (auto& p : s) p.theta = wrap_phase(p.theta - truth);  // phase 0 +- 0.1
+  const TagReads c = compress_reads(make_tag_reads("T", s));
+  ASSERT_EQ(c.samples.size(), 1u);
+  EXPECT_EQ(c.samples[0].n_reads, 100000u);
+  EXPECT_LT(std::abs(core::wrap_to_pi(c.samples[0].theta)), 0.003);  // 3 sigma / sqrt(n) = 0.001
+  EXPECT_NEAR(std::sqrt(c.samples[0].phase_var), 0.1, 0.002);
+  // Its weight is bounded: with a moving pass beside it, 10^5 reads at one
+  // place weigh at most (read^2 + floor^2) / floor^2 = 2 single reads.
+  std::vector<PhaseSample> pass = synthetic_reads(line(0.0, 2.0, 0.0, 0.02), 0.8, M_PI / 2, tag, 0.1, rng).samples;
+  for (auto& p : pass) p.t += 100.0;
+  s.insert(s.end(), pass.begin(), pass.end());
+  const TagReads both = compress_reads(make_tag_reads("T", s));
+  double w_stand = 0, w_max_moving = 0;
+  for (const auto& p : both.samples) (p.n_reads > 1 ? w_stand : w_max_moving) = std::max(p.n_reads > 1 ? w_stand : w_max_moving, p.weight);
+  EXPECT_LE(w_stand / w_max_moving, 2.0 + 1e-9);
+}
+
+TEST(TagLocalization, BadInputIsRefusedOrNotLocatedWithItsReason) {
+  std::mt19937_64 rng(13);
+  const Eigen::Vector3d tag(1.0, 0.8, 0.8);
+  // NaN, out-of-range phase, zero frequency: refused.
+  auto s = standing_reads(3, 0.0, tag, 0.0, rng);
+  s[1].theta = std::nan("");
+  EXPECT_THROW(make_tag_reads("T", s), Error);
+  s[1].theta = 2.0 * M_PI;
+  EXPECT_THROW(make_tag_reads("T", s), Error);
+  s[1].theta = 1.0;
+  s[1].freq = 0.0;
+  EXPECT_THROW(make_tag_reads("T", s), Error);
+
+  // Through locate_tags, as `relock tags` runs: a robot standing still at
+  // x = 0 for 10^6 reads of one tag; one read of another; a reference tag
+  // read along a pass (for fingerprinting).
+  core::Trajectory traj;
+  traj.push_back({0.0, {0.0, 0.0, 0.0}});
+  traj.push_back({200.0, {0.0, 0.0, 0.0}});
+  traj.push_back({220.0, {2.0, 0.0, 0.0}});
+  const core::AntennaMounts mounts{core::AntennaMount{1, 0.0, 0.0, 0.8, M_PI / 2, 100 * M_PI / 180}};
+  std::vector<core::RfidRead> reads;
+  std::normal_distribution<double> noise(0.0, 0.1);
+  for (int i = 0; i < 1000000; ++i)
+    reads.push_back({1e-4 * i, "STANDING", 1, wrap_phase(round_trip_phase((Eigen::Vector3d(0, 0, 0.8) - tag).norm(), 866.9e6) + noise(rng)), -50, 866.9e6});
+  reads.push_back({150.0, "ONCE", 1, 1.0, -60, 866.9e6});
+  const Eigen::Vector3d ref(1.0, 0.9, 0.8);
+  for (int i = 0; i <= 200; ++i) {
+    const Eigen::Vector3d a(0.01 * i, 0.0, 0.8);
+    reads.push_back({200.0 + 0.1 * i, "REF", 1, wrap_phase(round_trip_phase((a - ref).norm(), 866.9e6)), -50, 866.9e6});
+  }
+  std::stable_sort(reads.begin(), reads.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  core::TagMap tags;
+  tags.add({"STANDING", 1.0, 0.8, 0.8, core::TagRole::kTarget});
+  tags.add({"ONCE", std::nullopt, std::nullopt, 0.8, core::TagRole::kTarget});
+  tags.add({"REF", 1.0, 0.9, 0.8, core::TagRole::kReference});
+  for (const char* m : {"relock", "holographic", "fingerprint"}) {
+    TagLocalizationOptions o;
+    o.method = parse_tag_method(m);
+    const auto results = locate_tags(reads, traj, mounts, tags, o);
+    ASSERT_EQ(results.size(), 3u);
+    EXPECT_EQ(results[0].estimate.status, TagStatus::kNotLocated) << m;
+    EXPECT_NE(results[0].estimate.reason.find("one antenna position"), std::string::npos) << m << results[0].estimate.reason;
+    EXPECT_EQ(results[0].estimate.n_reads, 1000000u) << m;
+    EXPECT_EQ(results[1].estimate.status, TagStatus::kNotLocated) << m;
+    EXPECT_NE(results[1].estimate.reason.find("too few reads (1 < 20)"), std::string::npos) << m;
+    if (o.method == TagMethod::kReLock) {
+      EXPECT_EQ(results[2].estimate.status, TagStatus::kLocated) << results[2].estimate.reason;
+      EXPECT_LT((results[2].estimate.position - ref).norm(), 0.002);
+    }
+  }
+}
+
+TEST(PhaseReLock, NeverReturnsAnEstimateOutsideTheReadRange) {
+  // Short one-sided apertures of far tags: the phase is nearly linear along
+  // the path and an unbounded fit runs along it. Every estimate must be
+  // within max_range of every antenna position and in front of the antenna,
+  // or not located.
+  std::mt19937_64 rng(14);
+  std::uniform_real_distribution<double> ux(0.5, 4.0), uy(0.3, 2.8);
+  const PhaseReLockOptions o;
+  int not_located = 0;
+  for (int k = 0; k < 100; ++k) {
+    const Eigen::Vector3d tag(ux(rng), uy(rng), 0.8);
+    const auto pts = line(0.0, 0.4, 0.0, 0.005);
+    const TagReads r = compress_reads(multipath_reads(pts, 0.8, M_PI / 2, tag, tag.y() + 0.5, 0.3, 0.3, rng, k));
+    const TagEstimate e = PhaseReLock(o).locate(r, 0.8);
+    if (e.status == TagStatus::kNotLocated) {
+      ++not_located;
+      EXPECT_FALSE(e.reason.empty());
+      continue;
+    }
+    for (const auto& s : r.samples) EXPECT_LE((e.position - s.antenna).norm(), o.max_range + 1e-9) << k;
+    EXPECT_GE(e.position.y(), 0.0) << k;
+  }
+  std::printf("%d of 100 not located\n", not_located);
+}
+
+TEST(PhaseReLock, NoWorseThanHolographicOnAStraightPassWithAWallReflection) {
+  // One coherent reflection, rho = 0.3, from a wall 0.3-1.0 m behind each
+  // tag; 4 channels; sigma 0.1 rad; a 3 m pass. The holographic search is
+  // the exhaustive 1 cm grid over 1 m x 1 m around the tag (the full region
+  // only adds far cells that never win here).
+  std::mt19937_64 rng(15);
+  std::uniform_real_distribution<double> ux(1.0, 2.0), uy(0.4, 1.2), uw(0.3, 1.0), grid_offset(0.0, 0.01);
+  std::vector<double> e_relock, e_holo;
+  HolographicOptions ho;
+  for (int k = 0; k < 40; ++k) {
+    const Eigen::Vector3d tag(ux(rng), uy(rng), 0.8);
+    const TagReads r = compress_reads(multipath_reads(line(0.0, 3.0, 0.0, 0.005), 0.8, M_PI / 2, tag,
+                                                      tag.y() + uw(rng), 0.3, 0.1, rng, 100 + k,
+                                                      {865.7e6, 866.3e6, 866.9e6, 867.5e6}));
+    const TagEstimate a = PhaseReLock().locate(r, 0.8);
+    // The grid's origin is not aligned with the tag (a grid through the
+    // true position would find it exactly).
+    const double gx = tag.x() - 0.5 + grid_offset(rng), gy = tag.y() - 0.5 + grid_offset(rng);
+    const TagEstimate h = Holographic(ho).locate(r, 0.8, {gx, gy, gx + 1.0, gy + 1.0});
+    ASSERT_NE(a.status, TagStatus::kNotLocated) << a.reason;
+    e_relock.push_back((a.position - tag).head<2>().norm());
+    e_holo.push_back((h.position - tag).head<2>().norm());
+  }
+  const double m_relock = eval::percentile(e_relock, 0.5), m_holo = eval::percentile(e_holo, 0.5);
+  std::printf("median error: phase relock %.4f m, holographic %.4f m\n", m_relock, m_holo);
+  EXPECT_LE(m_relock, m_holo);
+}
+
+}  // namespace
+}  // namespace relock::rfid

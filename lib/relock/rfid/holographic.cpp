@@ -69,22 +69,35 @@ struct Ascent {
   const Prepared* p = nullptr;
   Eigen::Vector3d start = Eigen::Vector3d::Zero();
   bool fit_height = false;
-  mutable std::vector<double> re, im;
+  mutable std::vector<double> re, im, c, sn, d;
 
+  // One pass for the per-read terms, kept for the gradient's second pass.
   double operator()(const double* x, double* grad) const {
     const Eigen::Vector3d q(x[0], x[1], fit_height ? x[2] : start.z());
-    const double s = score_at(*p, q.x(), q.y(), q.z(), re, im);
+    const std::size_t n = p->k.size();
+    re.assign(p->n_links, 0.0);
+    im.assign(p->n_links, 0.0);
+    c.resize(n), sn.resize(n), d.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double dx = q.x() - p->ax[i], dy = q.y() - p->ay[i], dz = q.z() - p->az[i];
+      d[i] = std::max(std::sqrt(dx * dx + dy * dy + dz * dz), 1e-9);
+      const double a = p->theta[i] - p->k[i] * d[i];
+      c[i] = std::cos(a), sn[i] = std::sin(a);
+      re[p->link[i]] += p->w[i] * c[i];
+      im[p->link[i]] += p->w[i] * sn[i];
+    }
+    double s = 0.0;
+    for (std::size_t l = 0; l < p->n_links; ++l) s += std::hypot(re[l], im[l]);
+    s /= p->total_weight;
     if (grad) {
       Eigen::Vector3d g = Eigen::Vector3d::Zero();
-      for (std::size_t i = 0; i < p->k.size(); ++i) {
+      for (std::size_t i = 0; i < n; ++i) {
         const int l = p->link[i];
         const double mag = std::hypot(re[l], im[l]);
         if (mag < 1e-300) continue;
+        const double dscore_da = p->w[i] * (im[l] * c[i] - re[l] * sn[i]) / mag;
         const Eigen::Vector3d diff(q.x() - p->ax[i], q.y() - p->ay[i], q.z() - p->az[i]);
-        const double d = std::max(diff.norm(), 1e-9);
-        const double a = p->theta[i] - p->k[i] * d;
-        const double dscore_da = p->w[i] * (im[l] * std::cos(a) - re[l] * std::sin(a)) / mag;
-        g -= dscore_da * p->k[i] / d * diff;
+        g -= dscore_da * p->k[i] / d[i] * diff;
       }
       g /= p->total_weight;
       // NLopt minimizes: the negated score.

@@ -248,6 +248,13 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
       // On a straight pass the tag's mirror image across the path fits as
       // well: keep the solutions in front of the antenna that read it.
       const auto in_front = [&](const Fit& f) { return (f.p - closest.antenna).dot(beam) >= 0; };
+      // The starts are compared on every m-th read of the segment (its
+      // phase is unwrapped already, so fewer reads trace the same cost
+      // curve); the winner is then fitted on all of them.
+      Problem coarse = pb;
+      const std::size_t m = std::max<std::size_t>(1, s0.index.size() / o_.start_samples);
+      coarse.pop(coarse.sample.size());
+      for (std::size_t i = 0; i < s0.index.size(); i += m) coarse.add(s0.index[i], s0.phase[i]);
       Fit behind;
       behind.cost = std::numeric_limits<double>::infinity();
       for (double D : ranges) {
@@ -255,7 +262,7 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
         const double Dh = std::sqrt(std::max(D * D - dz * dz, 0.01));
         Eigen::Vector3d start = closest.antenna + Dh * beam;
         start.z() = z;
-        const Fit f = fit(pb, start, o_.max_evaluations);
+        const Fit f = fit(coarse, start, o_.max_evaluations);
         Fit& slot = in_front(f) ? best : behind;
         if (f.cost < slot.cost) slot = f;
       }
@@ -265,9 +272,10 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
         Eigen::Vector3d q = behind.p - closest.antenna;
         q -= 2.0 * (q - q.dot(dir) * dir);
         q.z() = behind.p.z() - closest.antenna.z();
-        const Fit f = fit(pb, closest.antenna + q, o_.max_evaluations);
+        const Fit f = fit(coarse, closest.antenna + q, o_.max_evaluations);
         best = in_front(f) || f.cost < behind.cost ? f : behind;
       }
+      best = fit(pb, best.p, o_.max_evaluations);
     }
     // The other segments, nearest in time first.
     std::vector<std::size_t> order;

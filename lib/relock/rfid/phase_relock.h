@@ -29,6 +29,7 @@ struct PhaseReLockOptions {
   double one_sided_rise = 0.0625;    // wavelengths (a pi / 4 phase rise) the distance must rise on both sides of the closest approach
   double min_join_margin = 25.0;     // cost gap, in noise variances, between the best 2 pi k of a join and the next
   int max_evaluations = 400;         // per fit
+  std::size_t start_samples = 64;    // samples of the first segment the starts are compared on
 };
 
 /// Phase ReLock tag localization: joins the unwrapped segments of every

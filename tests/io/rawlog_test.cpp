@@ -289,7 +289,9 @@ void expect_counts_agree_with_rawlog_edit(const std::string& path) {
   // rawlog-edit pairs actions with frames and skips a frame with no action
   // before it (uwb_ro-localization_demo starts with one); relock reads it.
   EXPECT_EQ(ours.stats.entries - ours.stats.unpaired_sensory_frames, theirs.objects) << path;
-  if (ours.stats.unpaired_sensory_frames == 0) EXPECT_EQ(ours.stats.per_label, theirs.per_label) << path;
+  if (ours.stats.unpaired_sensory_frames == 0) {
+    EXPECT_EQ(ours.stats.per_label, theirs.per_label) << path;
+  }
 }
 
 TEST(RawlogReader, ReadsMrptDatasetsInBothFormatsAsRawlogEditCountsThem) {

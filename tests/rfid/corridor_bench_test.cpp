@@ -102,10 +102,11 @@ TEST(CorridorBench, TagsSeenOnOneSideOnlyAreNeverConfidentlyWrong) {
   const auto results = locate_tags(first_half, b.truth, b.antennas, b.tags, o);
   std::size_t flagged = 0;
   for (const auto& r : results) {
-    if (r.estimate.status == TagStatus::kLocated)
+    if (r.estimate.status == TagStatus::kLocated) {
       EXPECT_LT((r.estimate.position - Eigen::Vector3d(*r.tag.x, *r.tag.y, *r.tag.z)).norm(), 0.05)
           << r.tag.epc << " located but wrong (position std " << r.estimate.position_std << " m, "
           << r.estimate.reason << ")";
+    }
     flagged += r.estimate.status == TagStatus::kUnreliable && r.estimate.one_sided;
   }
   EXPECT_GE(flagged, 2u);

@@ -317,7 +317,9 @@ TEST(Simulator, ACrowdBlocksMostRaysOnlyDuringItsSpan) {
   // The crowd keeps its distance from the robot: no ray shorter than the gap it keeps.
   for (const auto& scan : rec.scans)
     for (float r : scan.ranges)
-      if (r > 0) ASSERT_GT(r, s.path.robot_radius);
+      if (r > 0) {
+        ASSERT_GT(r, s.path.robot_radius);
+      }
 }
 
 TEST(Simulator, AnOutageYieldsNoScansInItsSpan) {

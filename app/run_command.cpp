@@ -9,7 +9,7 @@ namespace relock::app {
 
 int run_command(const Args& args) {
   TCLAP::CmdLine cmd(
-      "Runs the trackers side by side over a recording (odometry-only, lidar-only, RFID-only and fused; "
+      "Runs the trackers side by side over a recording (odometry-only, lidar-only, RFID-only, ISAR-SAR and fused; "
       "[trackers] enabled), localizes the tags from each trajectory, corrects their drift with the reference "
       "tags, scores everything against the ground truth when there is one, and writes summary.json, "
       "metrics.csv, trajectories/*.tum, tags_<tracker>.csv, images/, config.ini and report.md into --out "

@@ -3,13 +3,17 @@
 #include <mrpt/maps/COccupancyGridMap2D.h>
 #include <sys/resource.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <filesystem>
+#include <future>
 #include <iomanip>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <thread>
 
 #include "relock/core/error.h"
 #include "relock/core/files.h"
@@ -372,16 +376,45 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
   std::vector<const tracking::Tracker*> tracked;
   for (const auto& tr : trackers.all)
     if (tr->trajectory().size() >= 2) tracked.push_back(tr.get());
-  std::size_t tags_done = 0;
+  // The trajectories' tags are independent of each other: localized on
+  // every core, then written in the trackers' order (the same files and
+  // figures whatever the number of cores).
+  std::vector<std::vector<rfid::TagResult>> localized(tracked.size());
+  std::vector<std::atomic<std::size_t>> done(tracked.size());
+  std::atomic<std::size_t> next{0}, per_trajectory{0};
+  std::vector<std::exception_ptr> failed(tracked.size());
+  const auto work = [&] {
+    for (std::size_t k; (k = next++) < tracked.size();) {
+      try {
+        localized[k] = rfid::locate_tags(rec.reads, tracked[k]->trajectory(), mounts, *in.tags, to,
+                                         [&, k](std::size_t d, std::size_t total) { done[k] = d, per_trajectory = total; });
+      } catch (...) {
+        failed[k] = std::current_exception();
+      }
+    }
+  };
+  if (cb.progress) cb.progress({"tags", 0.0, 0.0, "tags"});
+  {
+    const std::size_t n = std::min<std::size_t>(tracked.size(), std::max(1u, std::thread::hardware_concurrency()));
+    std::vector<std::thread> pool;
+    for (std::size_t i = 0; i + 1 < n; ++i) pool.emplace_back(work);
+    auto helper = std::async(std::launch::async, work);
+    // Progress from this thread only: the callback need not be thread-safe.
+    while (helper.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) {
+      std::size_t sum = 0;
+      for (const auto& d : done) sum += d;
+      if (cb.progress && per_trajectory)
+        cb.progress({"tags", static_cast<double>(sum) / (per_trajectory * tracked.size()), static_cast<double>(sum), "tags"});
+    }
+    helper.get();
+    for (auto& t : pool) t.join();
+  }
+  if (cb.progress) cb.progress({"tags", 1.0, static_cast<double>(per_trajectory * tracked.size()), "tags"});
+  for (const auto& e : failed)
+    if (e) std::rethrow_exception(e);
   for (std::size_t k = 0; k < tracked.size(); ++k) {
     const tracking::Tracker* tr = tracked[k];
-    const auto progress = [&](std::size_t done, std::size_t total) {
-      if (cb.progress && total)
-        cb.progress({"tags", (k + static_cast<double>(done) / total) / tracked.size(),
-                     static_cast<double>(tags_done + done), "tags"});
-    };
-    const auto results = rfid::locate_tags(rec.reads, tr->trajectory(), mounts, *in.tags, to, progress);
-    tags_done += results.size();
+    const auto& results = localized[k];
     // The summary's errors are those of the table, so the two always agree.
     auto rows = rfid::result_rows(results);
     const auto corr = o.correction.enabled() ? correction::correct_drift(results, tr->trajectory(), o.correction)

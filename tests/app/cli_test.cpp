@@ -172,9 +172,11 @@ TEST(Cli, RunWritesEveryOutputAndTracksLabDesks) {
   EXPECT_NE(summary.find("\"leave_one_out\""), std::string::npos) << summary;
   // Every picture report.md links exists.
   std::ifstream rep(d + "/out/report.md");
-  for (std::string line; std::getline(rep, line);)
-    if (const auto a = line.find("](images/"); a != std::string::npos)
+  for (std::string line; std::getline(rep, line);) {
+    if (const auto a = line.find("](images/"); a != std::string::npos) {
       EXPECT_TRUE(relock::test::exists(d + "/out/" + line.substr(a + 2, line.find(')', a) - a - 2))) << line;
+    }
+  }
   EXPECT_NE(summary.find("\"rejected_by_reason\""), std::string::npos) << summary;
   EXPECT_EQ(summary.find("\"per_segment_fit_ms\": null"), std::string::npos) << summary;
   EXPECT_NE(summary.find("\"per_scan_ms\""), std::string::npos);

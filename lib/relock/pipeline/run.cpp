@@ -555,8 +555,10 @@ void draw_error_cdf(const RunOptions& o, const TagsStage& stage, const fs::path&
   for (const auto& t : stage.per_tracker)
     if (!t.errors.empty()) p95.push_back(eval::percentile(t.errors, 0.95));
   if (p95.empty()) return;
-  // As in the error plot: one trajectory gone astray must not squeeze the rest.
-  const double x_max = std::max(0.05, 2.0 * eval::percentile(p95, 0.5));
+  // The best trajectory sets the scale (three times its p95): the ones gone
+  // astray run off the right edge at the share they have reached there,
+  // instead of squeezing the good ones against the axis.
+  const double x_max = std::max(0.05, 3.0 * *std::min_element(p95.begin(), p95.end()));
   const auto cdf = [&](std::vector<double> e, const std::string& name, const report::Color& c, report::LineStyle style) {
     std::sort(e.begin(), e.end());
     report::Series s{name, c, {{0.0, 0.0}}, style};

@@ -48,6 +48,7 @@ add_library(relock STATIC
   relock/rfid/isar_sar.cpp
   relock/rfid/phase_relock.cpp
   relock/rfid/pose_fit.cpp
+  relock/rfid/reference_tags.cpp
   relock/rfid/segment_pose_estimator.cpp
   relock/rfid/tag_localization.cpp
   relock/rfid/tag_estimate.cpp

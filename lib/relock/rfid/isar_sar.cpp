@@ -83,13 +83,7 @@ std::vector<double> IsarOptions::length_ranges() const { return parse_list(lengt
 std::vector<double> IsarOptions::heading_ranges() const { return parse_list(heading_ranges_deg, M_PI / 180); }
 
 IsarSar::IsarSar(const core::TagMap& tags, core::AntennaMounts mounts, IsarOptions options, OdometryNoise noise)
-    : mounts_(std::move(mounts)), o_(std::move(options)), noise_(noise) {
-  for (const auto& t : tags.tags()) {
-    roles_[t.epc] = t.role;
-    if (t.role != core::TagRole::kReference) continue;
-    reference_index_[t.epc] = static_cast<int>(references_.size());
-    references_.emplace_back(*t.x, *t.y, t.z.value_or(0.0));
-  }
+    : refs_(tags), mounts_(std::move(mounts)), o_(std::move(options)), noise_(noise) {
   length_ranges_ = o_.length_ranges();
   heading_ranges_ = o_.heading_ranges();
   for (double l : length_ranges_)
@@ -105,16 +99,7 @@ IsarSar::IsarSar(const core::TagMap& tags, core::AntennaMounts mounts, IsarOptio
 }
 
 void IsarSar::add_reads(const std::vector<core::RfidRead>& reads) {
-  for (const auto& r : reads) {
-    const auto role = roles_.find(r.epc);
-    if (role == roles_.end()) {
-      ++reads_count_.unknown_epc;
-    } else if (role->second != core::TagRole::kReference) {
-      ++reads_count_.target;
-    } else {
-      pending_.push_back(r);
-    }
-  }
+  refs_.keep_reference_reads(reads, pending_, reads_count_.unknown_epc, reads_count_.target);
 }
 
 void IsarSar::start(double t, const core::Pose2D& odometry, const core::Pose2D& pose) {
@@ -180,13 +165,13 @@ void IsarSar::close_step(std::size_t end) {
     const double f = std::clamp((r.t - a.t) / (b.t - a.t), 0.0, 1.0);
     const core::Pose2D ra = core::relative(a.odometry, first.odometry), rb = core::relative(b.odometry, first.odometry);
     rel_reads.push_back({ra.x + f * (rb.x - ra.x), ra.y + f * (rb.y - ra.y), ra.yaw + f * core::wrap_to_pi(rb.yaw - ra.yaw)});
-    const auto key = std::make_tuple(reference_index_.at(r.epc), antenna, r.freq);
+    const auto key = std::make_tuple(refs_.index(r.epc), antenna, r.freq);
     auto it = link_index_.find(key);
     if (it == link_index_.end()) {
       it = link_index_.emplace(key, static_cast<int>(link_index_.size())).first;
       for (auto& tr : tracks_) tr.reference.emplace_back(0.0, 0.0);
     }
-    reads.push_back({it->second, reference_index_.at(r.epc), antenna, 4.0 * M_PI / wavelength(r.freq), r.phase, r.t});
+    reads.push_back({it->second, refs_.index(r.epc), antenna, 4.0 * M_PI / wavelength(r.freq), r.phase, r.t});
     ++reads_count_.used;
   }
   pending_.erase(pending_.begin(), pending_.begin() + static_cast<long>(used));
@@ -262,7 +247,7 @@ void IsarSar::solve_step(std::size_t k, const std::vector<StepRead>& reads, cons
     double ax, ay;
     antenna_at(m, i, ax, ay);
     const StepRead& r = reads[i];
-    const Eigen::Vector3d& t = references_[r.reference];
+    const Eigen::Vector3d& t = refs_.position(r.reference);
     const double dz = mounts_[r.antenna].z - t.z();
     const double d = std::sqrt((ax - t.x()) * (ax - t.x()) + (ay - t.y()) * (ay - t.y()) + dz * dz);
     return r.phase - r.wavenumber * d;
@@ -350,8 +335,6 @@ void IsarSar::finish() {
   ho.coarse = 3.0 * o_.sar_spacing_m;
   ho.min_reads = o_.sar_min_reads;
   const Holographic sar(ho);
-  std::vector<std::string> epcs(references_.size());
-  for (const auto& [epc, i] : reference_index_) epcs[i] = epc;
   double best = INFINITY;
   for (std::size_t k = 0; k < candidates_.size(); ++k) {
     IsarCandidate& c = candidates_[k];
@@ -361,10 +344,10 @@ void IsarSar::finish() {
     std::size_t n = 0;
     if (trajectories_[k].size() >= 2) {
       const auto per_tag = assemble_tag_reads(sar_reads_, trajectories_[k], mounts_);
-      for (std::size_t r = 0; r < references_.size(); ++r) {
-        const auto it = per_tag.find(epcs[r]);
+      for (std::size_t r = 0; r < refs_.size(); ++r) {
+        const auto it = per_tag.find(refs_.epc(r));
         if (it == per_tag.end()) continue;
-        const Eigen::Vector3d& p = references_[r];
+        const Eigen::Vector3d& p = refs_.position(r);
         const SearchRegion region{p.x() - o_.sar_radius_m, p.y() - o_.sar_radius_m, p.x() + o_.sar_radius_m,
                                   p.y() + o_.sar_radius_m};
         const TagEstimate e = sar.locate(it->second, p.z(), region);

@@ -15,6 +15,7 @@
 #include "relock/core/rfid_read.h"
 #include "relock/core/tag.h"
 #include "relock/core/trajectory.h"
+#include "relock/rfid/reference_tags.h"
 
 namespace relock::rfid {
 
@@ -144,9 +145,7 @@ class IsarSar {
   void solve_step(std::size_t track, const std::vector<StepRead>& reads, const std::vector<core::Pose2D>& rel_samples,
                   const std::vector<core::Pose2D>& rel_reads, const core::Pose2D& odometry_step, double travel);
 
-  std::vector<Eigen::Vector3d> references_;
-  std::map<std::string, int> reference_index_;
-  std::map<std::string, core::TagRole> roles_;
+  ReferenceTags refs_;
   core::AntennaMounts mounts_;
   IsarOptions o_;
   OdometryNoise noise_;

@@ -88,29 +88,13 @@ struct SegmentPoseEstimator::Stretch {
 SegmentPoseEstimator::SegmentPoseEstimator(const core::TagMap& tags, core::AntennaMounts mounts, SegmentOptions segment,
                                            WindowOptions window, GlobalStartOptions global,
                                            std::optional<core::Pose2D> start)
-    : mounts_(std::move(mounts)), so_(segment), wo_(window), go_(global), start_(start), retry_m_(global.retry_m) {
-  for (const auto& t : tags.tags()) {
-    roles_[t.epc] = t.role;
-    if (t.role != core::TagRole::kReference) continue;
-    reference_index_[t.epc] = static_cast<int>(references_.size());
-    references_.emplace_back(*t.x, *t.y, t.z.value_or(0.0));
-    reference_epcs_.push_back(t.epc);
-  }
-}
+    : refs_(tags), mounts_(std::move(mounts)), so_(segment), wo_(window), go_(global), start_(start),
+      retry_m_(global.retry_m) {}
 
 void SegmentPoseEstimator::set_mounts(const core::AntennaMounts& mounts) { mounts_ = mounts; }
 
 void SegmentPoseEstimator::add_reads(const std::vector<core::RfidRead>& reads) {
-  for (const auto& r : reads) {
-    const auto role = roles_.find(r.epc);
-    if (role == roles_.end()) {
-      ++counts_.reads_unknown_epc;
-    } else if (role->second != core::TagRole::kReference) {
-      ++counts_.reads_target;
-    } else {
-      pending_.push_back(r);
-    }
-  }
+  refs_.keep_reference_reads(reads, pending_, counts_.reads_unknown_epc, counts_.reads_target);
 }
 
 core::Pose2D SegmentPoseEstimator::pose() const { return samples_.empty() ? core::Pose2D{} : samples_.back().world; }
@@ -142,7 +126,7 @@ void SegmentPoseEstimator::place_pending() {
     if (s == newest()) s = newest() > base_ ? newest() - 1 : newest();
     const double span = at(std::min(s + 1, newest())).t - at(s).t;
     const double frac = span > 0 ? std::clamp((r.t - at(s).t) / span, 0.0, 1.0) : 0.0;
-    reads_.push_back({s, frac, reference_index_.at(r.epc), antenna, r.freq, r.phase, r.t});
+    reads_.push_back({s, frac, refs_.index(r.epc), antenna, r.freq, r.phase, r.t});
   }
   pending_.erase(pending_.begin(), pending_.begin() + static_cast<long>(used));
 }
@@ -158,7 +142,7 @@ SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std
     if (r.sample < first || r.sample >= newest() || (!skip.empty() && skip[r.reference])) continue;
     links[{r.reference, r.antenna, r.freq}].push_back(i);
   }
-  std::vector<char> tag_seen(references_.size(), 0);
+  std::vector<char> tag_seen(refs_.size(), 0);
   for (auto& [key, idx] : links) {
     // RFID batches may overlap in time: a link's reads in time order.
     std::stable_sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return reads_[a].t < reads_[b].t; });
@@ -201,7 +185,7 @@ SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std
             f.antenna = pos[j];
           }
           f.antenna_z = mounts_[r.antenna].z;
-          f.tag = references_[r.reference];
+          f.tag = refs_.position(r.reference);
           f.wavenumber = 4.0 * M_PI / wavelength(r.freq);
           f.phase = phase[j - begin];
           f.piece = piece;
@@ -271,7 +255,7 @@ SegmentEstimate SegmentPoseEstimator::fit_segment() {
     return e;
   };
 
-  std::vector<char> skip(references_.size(), 0);
+  std::vector<char> skip(refs_.size(), 0);
   Stretch st;
   PoseFit f;
   for (int round = 0;; ++round) {
@@ -293,17 +277,17 @@ SegmentEstimate SegmentPoseEstimator::fit_segment() {
     // A tag whose phases the best pose cannot explain (moved since its
     // survey, a strong reflection) is left out rather than allowed to pull.
     const std::vector<double> res = pose_residuals(st.reads, st.n_pieces, f.pose);
-    std::vector<double> sum(references_.size(), 0.0);
-    std::vector<std::size_t> n(references_.size(), 0);
+    std::vector<double> sum(refs_.size(), 0.0);
+    std::vector<std::size_t> n(refs_.size(), 0);
     for (std::size_t i = 0; i < res.size(); ++i) sum[st.reference[i]] += res[i] * res[i], n[st.reference[i]]++;
     int worst = -1;
     double worst_rms = so_.max_tag_residual;
-    for (std::size_t r = 0; r < references_.size(); ++r)
+    for (std::size_t r = 0; r < refs_.size(); ++r)
       if (n[r] && std::sqrt(sum[r] / n[r]) > worst_rms) worst = static_cast<int>(r), worst_rms = std::sqrt(sum[r] / n[r]);
     if (worst < 0) break;
     skip[worst] = 1;
     ++counts_.tags_left_out;
-    est.reason += (est.reason.empty() ? "" : "; ") + ("tag " + reference_epcs_[worst] + " left out");
+    est.reason += (est.reason.empty() ? "" : "; ") + ("tag " + refs_.epc(worst) + " left out");
   }
   est.rms = f.rms;
   est.n_reads = st.reads.size();
@@ -502,7 +486,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {
     for (const auto& r : st.reads) n[r.piece]++;
     pb.piece_weight = piece_weights(n, st.travel);
   }
-  pb.references = references_;
+  pb.references = refs_.positions();
   pb.mounts = mounts_;
   pb.reads_per_antenna.assign(mounts_.size(), 0);
   // Detection bins along the path, each as long as go_.bin_m of travel.
@@ -512,7 +496,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {
   const auto close_bin = [&](std::size_t last) {
     DetectionBin b;
     b.robot = core::relative(at((bin_first + last) / 2).world, anchor);
-    b.read.assign(mounts_.size(), std::vector<char>(references_.size(), 0));
+    b.read.assign(mounts_.size(), std::vector<char>(refs_.size(), 0));
     pb.bins.push_back(std::move(b));
   };
   for (std::size_t s = first; s <= newest(); ++s) {
@@ -524,13 +508,13 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {
     bin_of[s - base_] = pb.bins.size();
   }
   close_bin(newest());
-  std::vector<char> seen(references_.size(), 0);
+  std::vector<char> seen(refs_.size(), 0);
   for (std::size_t i = 0; i < st.reads.size(); ++i) {
     pb.bins[bin_of[st.sample[i] - base_]].read[st.antenna[i]][st.reference[i]] = 1;
     pb.reads_per_antenna[st.antenna[i]]++;
     seen[st.reference[i]] = 1;
   }
-  for (std::size_t r = 0; r < references_.size(); ++r)
+  for (std::size_t r = 0; r < refs_.size(); ++r)
     if (seen[r]) pb.read_references.push_back(r);
 
   const GlobalStartResult g = solve_global_start(pb, go_, so_.fit, so_.max_residual);

@@ -15,6 +15,7 @@
 #include "relock/core/tag.h"
 #include "relock/rfid/global_start.h"
 #include "relock/rfid/pose_fit.h"
+#include "relock/rfid/reference_tags.h"
 
 namespace relock::rfid {
 
@@ -141,7 +142,7 @@ class SegmentPoseEstimator {
   struct PlacedRead {
     std::size_t sample;  // absolute index of the sample before the read (or at it)
     double frac;         // towards the next one
-    int reference;       // index into references_
+    int reference;       // index into refs_
     int antenna;         // index into mounts_
     double freq, phase, t;
   };
@@ -161,10 +162,7 @@ class SegmentPoseEstimator {
   bool doubt();
   std::vector<double> piece_weights(const std::vector<int>& reads_per_piece, const std::vector<double>& travel) const;
 
-  std::vector<Eigen::Vector3d> references_;
-  std::vector<std::string> reference_epcs_;
-  std::map<std::string, int> reference_index_;
-  std::map<std::string, core::TagRole> roles_;
+  ReferenceTags refs_;
   core::AntennaMounts mounts_;
   SegmentOptions so_;
   WindowOptions wo_;

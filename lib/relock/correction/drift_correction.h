@@ -45,6 +45,10 @@ struct CorrectionResult {
   std::vector<ReferenceError> references;
   Eigen::Vector3d mean_error = Eigen::Vector3d::Zero();
   std::map<std::string, Eigen::Vector3d> mean_corrected, local_corrected;  // per located tag (targets and references)
+  /// The estimates of one correction: "mean" or "local".
+  const std::map<std::string, Eigen::Vector3d>& corrected(const std::string& method) const {
+    return method == "mean" ? mean_corrected : local_corrected;
+  }
   std::optional<LeaveOneOut> leave_one_out;  // needs at least 2 references
 };
 

@@ -12,6 +12,7 @@
 #include <iomanip>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -327,8 +328,7 @@ void draw_tags(const std::shared_ptr<mrpt::maps::COccupancyGridMap2D>& grid, con
   canvas.title("relock run: tags from the " + tr.name() + " trajectory, before and after " + method + " correction");
   canvas.path(tr.trajectory(), tracker_color(tr.name()), 1);
   const report::Color ref{200, 30, 30}, target{30, 150, 60}, est{20, 20, 20}, corrected{230, 120, 0}, err{220, 0, 0};
-  const auto& fixed = corr ? (method == "mean" ? corr->mean_corrected : corr->local_corrected)
-                           : std::map<std::string, Eigen::Vector3d>{};
+  const auto& fixed = corr ? corr->corrected(method) : std::map<std::string, Eigen::Vector3d>{};
   for (const auto& r : results) {
     if (r.tag.has_xy()) canvas.marker(*r.tag.x, *r.tag.y, r.tag.role == core::TagRole::kReference ? ref : target,
                                       r.tag.role == core::TagRole::kReference);
@@ -382,7 +382,7 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
   std::vector<std::vector<rfid::TagResult>> localized(tracked.size());
   std::vector<std::atomic<std::size_t>> done(tracked.size());
   std::atomic<std::size_t> next{0}, per_trajectory{0};
-  std::vector<std::exception_ptr> failed(tracked.size());
+  std::vector<std::exception_ptr> failed(tracked.size());  // rethrown in the trackers' order: one error, whatever the scheduling
   const auto work = [&] {
     for (std::size_t k; (k = next++) < tracked.size();) {
       try {
@@ -396,25 +396,23 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
   if (cb.progress) cb.progress({"tags", 0.0, 0.0, "tags"});
   {
     const std::size_t n = std::min<std::size_t>(tracked.size(), std::max(1u, std::thread::hardware_concurrency()));
-    std::vector<std::thread> pool;
-    for (std::size_t i = 0; i + 1 < n; ++i) pool.emplace_back(work);
-    auto helper = std::async(std::launch::async, work);
+    std::vector<std::future<void>> workers;
+    for (std::size_t i = 0; i < n; ++i) workers.push_back(std::async(std::launch::async, work));
     // Progress from this thread only: the callback need not be thread-safe.
-    while (helper.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) {
-      std::size_t sum = 0;
-      for (const auto& d : done) sum += d;
-      if (cb.progress && per_trajectory)
-        cb.progress({"tags", static_cast<double>(sum) / (per_trajectory * tracked.size()), static_cast<double>(sum), "tags"});
-    }
-    helper.get();
-    for (auto& t : pool) t.join();
+    for (auto& w : workers)
+      while (w.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) {
+        std::size_t sum = 0;
+        for (const auto& d : done) sum += d;
+        if (cb.progress && per_trajectory)
+          cb.progress({"tags", static_cast<double>(sum) / (per_trajectory * tracked.size()), static_cast<double>(sum), "tags"});
+      }
   }
   if (cb.progress) cb.progress({"tags", 1.0, static_cast<double>(per_trajectory * tracked.size()), "tags"});
   for (const auto& e : failed)
     if (e) std::rethrow_exception(e);
   for (std::size_t k = 0; k < tracked.size(); ++k) {
     const tracking::Tracker* tr = tracked[k];
-    const auto& results = localized[k];
+    std::vector<rfid::TagResult>& results = localized[k];
     // The summary's errors are those of the table, so the two always agree.
     auto rows = rfid::result_rows(results);
     const auto corr = o.correction.enabled() ? correction::correct_drift(results, tr->trajectory(), o.correction)
@@ -427,7 +425,7 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
       for (std::size_t i = 0; i < rows.size(); ++i)
         if (results[i].tag.role == core::TagRole::kTarget)
           rows[i].error_corrected =
-              corrected_error(o.correction.method == "mean" ? corr->mean_corrected : corr->local_corrected, results[i]);
+              corrected_error(corr->corrected(o.correction.method), results[i]);
     io::write_tag_results((dir / ("tags_" + tr->name() + ".csv")).string(), rows);
     draw_tags(in.grid, *tr, results, corr, o.correction.method, dir / "images" / ("tags_" + tr->name() + ".png"));
     // Target errors of the located targets: raw, and after each correction.
@@ -446,7 +444,7 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
       if (const auto e = corrected_error(corr->local_corrected, results[i])) err_local.push_back(*e);
     }
     if (!results.empty()) stage.per_tag_ms = 1e3 * secs / results.size();
-    stage.per_tracker.push_back({tr, results, err, o.correction.method == "mean" ? err_mean : err_local});
+    const std::vector<double>& err_configured = o.correction.method == "mean" ? err_mean : err_local;
     const auto stats = [](const std::vector<double>& v, Json& j) {
       double mean = 0;
       for (double x : v) mean += x;
@@ -463,7 +461,7 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
     if (corr) {
       Json c, by_mean, by_local;
       c["method"] = o.correction.method;
-      stats(o.correction.method == "mean" ? err_mean : err_local, c);
+      stats(err_configured, c);
       stats(err_mean, by_mean);
       stats(err_local, by_local);
       c["n_references"] = corr->references.size();
@@ -485,6 +483,7 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
       j["corrected"] = nullptr;
     }
     tags_json[tr->name()] = j;
+    stage.per_tracker.push_back({tr, std::move(results), std::move(err), err_configured});
   }
   return stage;
 }
@@ -606,7 +605,13 @@ void draw_tag_figures(const TagsStage& stage, const Recording& rec, const core::
   std::stable_sort(located.begin(), located.end(),
                    [](const auto* a, const auto* b) { return a->estimate.n_reads > b->estimate.n_reads; });
   located.resize(std::min<std::size_t>(located.size(), 3));
-  const auto reads = rfid::assemble_tag_reads(rec.reads, best->tracker->trajectory(), mounts);
+  // Only the drawn tags' reads are placed on the trajectory.
+  std::set<std::string> drawn;
+  for (const auto* r : located) drawn.insert(r->tag.epc);
+  std::vector<core::RfidRead> theirs;
+  for (const auto& r : rec.reads)
+    if (drawn.count(r.epc)) theirs.push_back(r);
+  const auto reads = rfid::assemble_tag_reads(theirs, best->tracker->trajectory(), mounts);
   for (std::size_t k = 0; k < located.size(); ++k) {
     const rfid::TagResult& r = *located[k];
     const auto it = reads.find(r.tag.epc);

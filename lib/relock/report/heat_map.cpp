@@ -95,13 +95,12 @@ void write_heat_map(const std::string& path, const std::string& title, const std
 
   // The colour bar, from the smallest to the largest value.
   const int bx = left + pw + 30;
-  for (int r = 0; r < ph; ++r) {
-    cv::Mat one(1, 1, CV_8UC1, cv::Scalar(static_cast<int>(std::lround(255.0 * (ph - 1 - r) / std::max(1, ph - 1)))));
-    cv::Mat c;
-    cv::applyColorMap(one, c, cv::COLORMAP_VIRIDIS);
-    const cv::Vec3b v = c.at<cv::Vec3b>(0, 0);
-    cv::line(img, {bx, top + r}, {bx + bar, top + r}, cv::Scalar(v[0], v[1], v[2]), 1);
-  }
+  cv::Mat ramp(ph, 1, CV_8UC1), ramp_coloured;
+  for (int r = 0; r < ph; ++r)
+    ramp.at<uint8_t>(r, 0) = static_cast<uint8_t>(std::lround(255.0 * (ph - 1 - r) / std::max(1, ph - 1)));
+  cv::applyColorMap(ramp, ramp_coloured, cv::COLORMAP_VIRIDIS);
+  cv::Mat bar_area = img(cv::Rect(bx, top, bar, ph));
+  cv::resize(ramp_coloured, bar_area, bar_area.size(), 0, 0, cv::INTER_NEAREST);
   cv::rectangle(img, cv::Rect(bx, top, bar, ph), black, 1);
   text(fixed(hi, 2), {bx + bar + 6, top + 10});
   text(fixed(lo, 2), {bx + bar + 6, top + ph});

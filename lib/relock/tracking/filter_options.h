@@ -24,7 +24,7 @@ struct FilterOptions {
   std::string resampling = "multinomial";  // multinomial | residual | stratified | systematic (fixed count only)
   std::string motion_model = "gaussian";  // gaussian | thrun (MRPT's defaults for its noise; see docs/BENCHMARKS.md)
   double motion_a1 = 0.05;        // gaussian model: m of xy std per m travelled
-  double motion_a2 = 0.001;       // m per deg turned
+  double motion_a2 = 1.75e-5;     // m per deg turned (1 mm per rad: turning in place barely moves the centre)
   double motion_a3 = 2.0;         // deg per m travelled
   double motion_a4 = 0.05;        // deg per deg turned
   double motion_min_std_xy = 0.005, motion_min_std_yaw = 0.1 * M_PI / 180;

@@ -437,7 +437,7 @@ ParticleFilterTracker::ParticleFilterTracker(std::string name, std::shared_ptr<c
   m.motion.modelSelection = o.motion_model == "thrun" ? mrpt::obs::CActionRobotMovement2D::mmThrun
                                                       : mrpt::obs::CActionRobotMovement2D::mmGaussian;
   m.motion.gaussianModel.a1 = o.motion_a1;
-  m.motion.gaussianModel.a2 = o.motion_a2;
+  m.motion.gaussianModel.a2 = o.motion_a2 * 180 / M_PI;  // MRPT: m per rad, the option: m per deg
   m.motion.gaussianModel.a3 = o.motion_a3 * M_PI / 180;
   m.motion.gaussianModel.a4 = o.motion_a4;
   m.motion.gaussianModel.minStdXY = o.motion_min_std_xy;

@@ -1,5 +1,5 @@
 image: corridor_bench.png
-resolution: 0.0500000007
+resolution: 0.05
 origin: [0, 0, 0.0]
 negate: 0
 occupied_thresh: 0.65

@@ -229,6 +229,8 @@ TEST(Carmen, OdomAndFlaserInterleavedGiveOneActionPerScan) {
       EXPECT_NEAR(odo[k].sample.pose.x - odo[0].sample.pose.x, scan_t[k] - scan_t[0], 1e-6) << source << " " << k;
     }
     ASSERT_EQ(reader.stats().notes.size(), 1u);
+    EXPECT_EQ(reader.stats().per_label.count(""), 0u) << "the note is listed by what it is, not as '(no label)'";
+    EXPECT_EQ(reader.stats().per_label.at("(relock import note)"), 1u);
     const std::string& note = reader.stats().notes[0];
     EXPECT_NE(note.find("[import]\nx = 1\n"), std::string::npos);
     if (source == "odom") {

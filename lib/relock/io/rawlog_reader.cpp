@@ -117,7 +117,10 @@ struct RawlogReader::Impl {
 
   void observation(const mrpt::obs::CObservation::Ptr& obs, std::vector<RawlogEvent>& out) {
     stats.per_class[obs->GetRuntimeClass()->className]++;
-    stats.per_label[obs->sensorLabel]++;
+    const auto* comment = dynamic_cast<const mrpt::obs::CObservationComment*>(obs.get());
+    const bool is_note = comment && comment->text.rfind(kNoteMarker, 0) == 0;
+    // MRPT does not store a comment's label: name relock's note for what it is.
+    stats.per_label[is_note ? "(relock import note)" : obs->sensorLabel]++;
     note_time(obs->timestamp);
     const double t = seconds(obs->timestamp);
     if (auto scan = std::dynamic_pointer_cast<mrpt::obs::CObservation2DRangeScan>(obs)) {
@@ -141,9 +144,8 @@ struct RawlogReader::Impl {
         e.antennas.push_back({a.port, a.pose_on_robot.x(), a.pose_on_robot.y(), a.pose_on_robot.z(),
                               a.pose_on_robot.yaw(), a.beam_width});
       out.push_back(std::move(e));
-    } else if (auto note = std::dynamic_pointer_cast<mrpt::obs::CObservationComment>(obs);
-               note && note->text.rfind(kNoteMarker, 0) == 0) {
-      stats.notes.push_back(note->text);
+    } else if (is_note) {
+      stats.notes.push_back(comment->text);
     } else {
       stats.skipped[obs->GetRuntimeClass()->className]++;
     }

@@ -26,6 +26,20 @@ TEST(TrajectoryMetrics, KnownAnswers) {
   EXPECT_FALSE(trajectory_errors(core::Trajectory(), truth));
 }
 
+// A robot driving 0.5 m/s along x for 4 s, lifted 3 m sideways between two
+// poses 0.05 s apart (60 m/s), then driving on: 4 m travelled, not 7.
+TEST(TrajectoryMetrics, ALiftAddsNoTravel) {
+  core::Trajectory truth;
+  for (int k = 0; k <= 160; ++k) {
+    const double t = 0.05 * k;
+    truth.push_back({t, {0.5 * t, t > 4.0 ? 3.0 : 0.0, 0.0}});
+  }
+  const auto along = error_along_path(truth, truth);
+  ASSERT_EQ(along.size(), truth.size());
+  EXPECT_NEAR(along.back().first, 4.0 - 0.025, 1e-9);  // the step of the lift moved 2.5 cm along x: not counted
+  for (const auto& [travel, error] : along) EXPECT_EQ(error, 0.0);
+}
+
 // A truth along x at 1 m/s; the estimate 1 m off from t = 10 s, 0.5 m off
 // briefly at 13 s, exact from 14 s on: recovered 4 s after 10 s for good.
 TEST(TrajectoryMetrics, TimeToRecoverIsWhenTheErrorStaysBelowTheLimit) {

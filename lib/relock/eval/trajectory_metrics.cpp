@@ -8,12 +8,26 @@
 
 namespace relock::eval {
 
+namespace {
+
+// A ground-truth step faster than any ground robot drives (a robot lifted and
+// put down elsewhere, a motion-capture re-acquisition) relocates the robot:
+// it adds no travel.
+constexpr double kMaxDrivingSpeed = 10.0;  // m/s
+
+double travel_between(const core::TimedPose2D& a, const core::TimedPose2D& b) {
+  const double d = std::hypot(b.pose.x - a.pose.x, b.pose.y - a.pose.y);
+  return d > kMaxDrivingSpeed * (b.t - a.t) ? 0.0 : d;
+}
+
+}  // namespace
+
 std::vector<std::pair<double, double>> error_along_path(const core::Trajectory& est, const core::Trajectory& truth) {
   std::vector<std::pair<double, double>> out;
   double travelled = 0;
   const core::TimedPose2D* prev = nullptr;
   for (const auto& g : truth.poses()) {
-    if (prev) travelled += std::hypot(g.pose.x - prev->pose.x, g.pose.y - prev->pose.y);
+    if (prev) travelled += travel_between(*prev, g);
     prev = &g;
     if (const auto p = est.interpolate(g.t)) out.emplace_back(travelled, std::hypot(p->x - g.pose.x, p->y - g.pose.y));
   }
@@ -27,7 +41,7 @@ std::optional<TrajectoryErrors> trajectory_errors(const core::Trajectory& est, c
   const core::TimedPose2D* prev = nullptr;
   bool prev_covered = false;
   for (const auto& g : truth.poses()) {
-    if (prev) travelled += std::hypot(g.pose.x - prev->pose.x, g.pose.y - prev->pose.y);
+    if (prev) travelled += travel_between(*prev, g);
     const auto p = est.interpolate(g.t);
     if (p) {
       const double d = std::hypot(p->x - g.pose.x, p->y - g.pose.y);

@@ -13,7 +13,7 @@ namespace relock::eval {
 /// The estimate is interpolated at every ground-truth time it covers.
 struct TrajectoryErrors {
   double ate_rmse = 0, ate_mean = 0, ate_median = 0, ate_p95 = 0, ate_max = 0;
-  std::optional<double> ate_mean_after_1m;  // once the robot has travelled 1 m
+  std::optional<double> ate_mean_after_1m;  // once the robot has travelled 1 m (as error_along_path counts it)
   double final_error = 0;
   double yaw_rmse_deg = 0;
   double coverage = 0;  // share of the ground truth's duration with an estimate
@@ -22,6 +22,7 @@ struct TrajectoryErrors {
 
 /// Position error at every ground-truth pose the estimate covers, against
 /// the distance travelled along the truth until then: (travel m, error m).
+/// A truth step faster than 10 m/s (a lift, a kidnap) adds no travel.
 std::vector<std::pair<double, double>> error_along_path(const core::Trajectory& estimate, const core::Trajectory& truth);
 
 /// Seconds from `t_event` until the estimate's position error stays below

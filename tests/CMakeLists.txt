@@ -21,6 +21,7 @@ add_executable(relock_tests
   lidar/likelihood_grid_test.cpp
   correction/drift_correction_test.cpp
   report/line_plot_test.cpp
+  report/map_canvas_test.cpp
   eval/relations_test.cpp
   eval/trajectory_metrics_test.cpp
   tracking/trackers_test.cpp

@@ -18,6 +18,14 @@ struct TimedPose2D {
   Pose2D pose;
 };
 
+/// True when going from a to b is faster than any ground robot drives
+/// (10 m/s): the robot was lifted and put down elsewhere, or a pose source
+/// re-acquired it. Such a step is no travel, and no line is drawn for it.
+inline bool is_relocation(const TimedPose2D& a, const TimedPose2D& b) {
+  constexpr double kMaxDrivingSpeed = 10.0;  // m/s
+  return std::hypot(b.pose.x - a.pose.x, b.pose.y - a.pose.y) > kMaxDrivingSpeed * (b.t - a.t);
+}
+
 /// The angle wrapped to (-pi, pi].
 inline double wrap_to_pi(double a) {
   a = std::remainder(a, 2.0 * M_PI);

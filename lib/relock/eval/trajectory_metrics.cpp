@@ -10,14 +10,8 @@ namespace relock::eval {
 
 namespace {
 
-// A ground-truth step faster than any ground robot drives (a robot lifted and
-// put down elsewhere, a motion-capture re-acquisition) relocates the robot:
-// it adds no travel.
-constexpr double kMaxDrivingSpeed = 10.0;  // m/s
-
 double travel_between(const core::TimedPose2D& a, const core::TimedPose2D& b) {
-  const double d = std::hypot(b.pose.x - a.pose.x, b.pose.y - a.pose.y);
-  return d > kMaxDrivingSpeed * (b.t - a.t) ? 0.0 : d;
+  return core::is_relocation(a, b) ? 0.0 : std::hypot(b.pose.x - a.pose.x, b.pose.y - a.pose.y);
 }
 
 }  // namespace

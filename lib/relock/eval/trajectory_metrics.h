@@ -22,7 +22,7 @@ struct TrajectoryErrors {
 
 /// Position error at every ground-truth pose the estimate covers, against
 /// the distance travelled along the truth until then: (travel m, error m).
-/// A truth step faster than 10 m/s (a lift, a kidnap) adds no travel.
+/// A relocation step of the truth (core::is_relocation: a lift) adds no travel.
 std::vector<std::pair<double, double>> error_along_path(const core::Trajectory& estimate, const core::Trajectory& truth);
 
 /// Seconds from `t_event` until the estimate's position error stays below

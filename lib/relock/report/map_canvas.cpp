@@ -52,12 +52,18 @@ MapCanvas::~MapCanvas() = default;
 
 void MapCanvas::path(const core::Trajectory& traj, Color color, int thickness) {
   std::vector<cv::Point> pts;
+  const auto flush = [&] {
+    if (pts.size() > 1) cv::polylines(impl_->area, pts, false, Impl::bgr(color), thickness, cv::LINE_AA);
+    pts.clear();
+  };
+  const core::TimedPose2D* prev = nullptr;
   for (const auto& p : traj.poses()) {
+    if (prev && core::is_relocation(*prev, p)) flush();  // a lift is no path: the line would cross walls
+    prev = &p;
     const cv::Point q = impl_->px(p.pose.x, p.pose.y);
     if (pts.empty() || q != pts.back()) pts.push_back(q);
   }
-  if (pts.size() > 1)
-    cv::polylines(impl_->area, pts, false, Impl::bgr(color), thickness, cv::LINE_AA);
+  flush();
 }
 
 void MapCanvas::disc(double x, double y, double r, Color color, bool filled) {

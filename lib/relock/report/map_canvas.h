@@ -27,6 +27,7 @@ class MapCanvas {
   MapCanvas(const MapCanvas&) = delete;
   MapCanvas& operator=(const MapCanvas&) = delete;
 
+  /// A polyline through the poses, broken at relocations (core::is_relocation).
   void path(const core::Trajectory& traj, Color color, int thickness = 2);
   void disc(double x, double y, double radius_m, Color color, bool filled = true);
   /// A marker of fixed pixel size: a filled square (reference) or a ring (target).

@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include "relock/core/antenna.h"
 #include "relock/core/error.h"
 #include "relock/core/rfid_read.h"
@@ -84,6 +86,12 @@ struct RawRead {
   long long freq = 0;
   double rssi = 0, phase = 0, x = 0;
 };
+
+/// A temporary folder for extracting archives, private to this process:
+/// several benches running at once must not empty each other's.
+inline fs::path extract_folder(const std::string& name) {
+  return fs::temp_directory_path() / (name + "." + std::to_string(::getpid()));
+}
 
 /// Extracts the archive into `tmp` (emptied first) and reads every row of
 /// the EPCs in `epcs` (all when empty).

@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
     std::vector<std::string> splits{"D1_test", "D2_test", "D2_train"};
     if (argc > 3) splits = {argv[3]};
     const auto truth = bench::adarf::read_truth((root / "ground_truth_tags.csv").string());
-    const fs::path tmp = fs::temp_directory_path() / "relock_adarf_extract";
+    const fs::path tmp = bench::adarf::extract_folder("relock_adarf_extract");
     for (const auto& ex : bench::adarf::list_experiments(root, splits)) {
       if (argc > 4 && ex.name != argv[4]) continue;
       const auto t = truth.find(ex.key());

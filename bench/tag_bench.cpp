@@ -4,7 +4,7 @@
 // side-by-side figures; docs/BENCHMARKS.md records them with this command.
 //
 //   relock_tag_bench [--speed] [--adarf DIR] [--corridor RAWLOG_BASE]
-//                    [--adarf-raw DIR [--out /tmp/relock_adarf_raw]]
+//                    [--adarf-raw DIR [--out /tmp/relock_adarf_raw] [--no-variants | --relock-only] [--split D1_test]]
 #include <opencv2/core/utility.hpp>
 
 #include <algorithm>
@@ -19,6 +19,7 @@
 #include <random>
 #include <set>
 #include <sstream>
+#include <ctime>
 
 #include "adarf.h"
 #include "relock/eval/statistics.h"
@@ -40,6 +41,15 @@ namespace {
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
+// The CPU time of the calling thread, s: what a piece of work costs on a
+// machine shared with other jobs, where the wall clock also counts the
+// time the thread waited for a core.
+double thread_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 using eval::percentile;
 
 // ---------------------------------------------------------------- speed
@@ -49,7 +59,7 @@ void speed() {
   std::mt19937_64 rng(1);
   std::normal_distribution<double> noise(0.0, 0.1);
   std::uniform_real_distribution<double> ux(3.0, 7.0), uy(0.3, 1.5);
-  std::vector<double> t_relock, t_no_refine, errors, errors_no_refine, errors_raw;
+  std::vector<double> t_relock, t_no_refine, cpu_relock, cpu_no_refine, errors, errors_no_refine, errors_raw;
   rfid::TagReads last;
   Eigen::Vector3d last_tag;
   for (int k = 0; k < 200; ++k) {
@@ -67,15 +77,27 @@ void speed() {
     }
     last = rfid::make_tag_reads("T", s);
     last_tag = tag;
-    // As locate_tags() runs it: compression (timed) and the fit.
-    const auto t0 = Clock::now();
-    const auto e = rfid::PhaseReLock().locate(rfid::compress_reads(last), 0.8);
-    t_relock.push_back(seconds_since(t0));
-    const auto t1 = Clock::now();
+    // As locate_tags() runs it: compression (timed) and the fit; with and
+    // without the refinement in alternating order (the second run of a tag
+    // finds its reads in the cache).
     rfid::PhaseReLockOptions no_refine;
     no_refine.coherent_window = 0.0;
-    const auto f = rfid::PhaseReLock(no_refine).locate(rfid::compress_reads(last), 0.8);
-    t_no_refine.push_back(seconds_since(t1));
+    const auto timed = [&](const rfid::PhaseReLockOptions& o, std::vector<double>& wall, std::vector<double>& cpu) {
+      const auto t0 = Clock::now();
+      const double c0 = thread_seconds();
+      auto est = rfid::PhaseReLock(o).locate(rfid::compress_reads(last), 0.8);
+      cpu.push_back(thread_seconds() - c0);
+      wall.push_back(seconds_since(t0));
+      return est;
+    };
+    rfid::TagEstimate e, f;
+    if (k % 2 == 0) {
+      e = timed({}, t_relock, cpu_relock);
+      f = timed(no_refine, t_no_refine, cpu_no_refine);
+    } else {
+      f = timed(no_refine, t_no_refine, cpu_no_refine);
+      e = timed({}, t_relock, cpu_relock);
+    }
     errors_no_refine.push_back((f.position - tag).norm());
     const auto g = rfid::PhaseReLock().locate(last, 0.8);
     errors_raw.push_back((g.position - tag).norm());
@@ -86,19 +108,80 @@ void speed() {
   ho.spacing = 0.01;
   const rfid::SearchRegion region{0.0, 0.0, 10.0, 2.5};
   auto t0 = Clock::now();
+  const double c0 = thread_seconds();
   const auto h = rfid::Holographic(ho).locate(rfid::compress_reads(last), 0.8, region);
-  const double holo = seconds_since(t0);
+  const double holo = seconds_since(t0), holo_cpu = thread_seconds() - c0;
   cv::setNumThreads(-1);
   t0 = Clock::now();
   rfid::Holographic(ho).locate(rfid::compress_reads(last), 0.8, region);
   const double holo_all = seconds_since(t0);
-  std::printf("phase relock : median %.3f ms per tag (p95 %.3f ms), median error %.4f m over 200 tags; "
-              "without the coherent refinement %.3f ms (error %.4f m); on the raw reads: error %.4f m\n",
-              1e3 * relock_median, 1e3 * percentile(t_relock, 0.95), percentile(errors, 0.5),
-              1e3 * percentile(t_no_refine, 0.5), percentile(errors_no_refine, 0.5), percentile(errors_raw, 0.5));
-  std::printf("holographic  : %.3f s per tag on a 10 m x 2.5 m grid at 1 cm (%.3f s on all cores), error %.4f m\n", holo,
-              holo_all, (h.position - last_tag).norm());
-  std::printf("ratio        : holographic / phase relock = %.0f x (one core each)\n\n", holo / relock_median);
+  const double relock_cpu = percentile(cpu_relock, 0.5);
+  std::printf("phase relock : median %.3f ms per tag (p95 %.3f ms), CPU time median %.3f ms (p95 %.3f ms), median "
+              "error %.4f m over 200 tags; without the coherent refinement %.3f ms, CPU %.3f ms (error %.4f m); on the "
+              "raw reads: error %.4f m\n",
+              1e3 * relock_median, 1e3 * percentile(t_relock, 0.95), 1e3 * relock_cpu, 1e3 * percentile(cpu_relock, 0.95),
+              percentile(errors, 0.5), 1e3 * percentile(t_no_refine, 0.5), 1e3 * percentile(cpu_no_refine, 0.5),
+              percentile(errors_no_refine, 0.5), percentile(errors_raw, 0.5));
+  std::printf("holographic  : %.3f s per tag on a 10 m x 2.5 m grid at 1 cm (CPU %.3f s; %.3f s on all cores), error %.4f m\n",
+              holo, holo_cpu, holo_all, (h.position - last_tag).norm());
+  std::printf("ratio        : holographic / phase relock = %.0f x wall, %.0f x CPU time (one core each)\n\n",
+              holo / relock_median, holo_cpu / relock_cpu);
+}
+
+// 10^6 reads of one tag by an antenna standing at one position (a robot
+// that stopped), through locate_tags() as `relock tags` runs it: alone
+// (one position: not located, with the reason), and in the middle of a
+// 2 m pass past the tag, its phase 1 rad off (a stop in a multipath
+// fade): the compression keeps the stop at the weight of two reads, so the
+// estimate stays where the pass puts it.
+void standing() {
+  std::printf("== 10^6 reads of one tag at one position, through locate_tags()\n");
+  cv::setNumThreads(1);
+  const Eigen::Vector3d tag(1.0, 0.8, 0.8);
+  const double freq = 866.9e6;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  const core::AntennaMounts mounts{core::AntennaMount{1, 0.0, 0.0, 0.8, M_PI / 2, 100 * M_PI / 180}};
+  const auto phase = [&](const Eigen::Vector3d& a, double offset) {
+    return rfid::wrap_phase(rfid::round_trip_phase((a - tag).norm(), freq) + offset + noise(rng));
+  };
+  core::TagMap tags;
+  tags.add({"T", tag.x(), tag.y(), tag.z(), core::TagRole::kTarget});
+  for (const bool with_pass : {false, true}) {
+    // Standing at x = 1.0 from t = 0 to 100 s; the pass (with_pass) from
+    // x = 0 at t = 100 s to x = 2 m at t = 120 s, standing reads in its middle.
+    core::Trajectory traj;
+    std::vector<core::RfidRead> reads;
+    if (!with_pass) {
+      traj.push_back({0.0, {1.0, 0.0, 0.0}});
+      traj.push_back({100.0, {1.0, 0.0, 0.0}});
+      for (int i = 0; i < 1000000; ++i) reads.push_back({1e-4 * i, "T", 1, phase({1.0, 0, 0.8}, 0.0), -50, freq});
+    } else {
+      traj.push_back({0.0, {0.0, 0.0, 0.0}});
+      traj.push_back({10.0, {1.0, 0.0, 0.0}});
+      traj.push_back({110.0, {1.0, 0.0, 0.0}});
+      traj.push_back({120.0, {2.0, 0.0, 0.0}});
+      for (int i = 0; i < 100; ++i) reads.push_back({0.1 * i, "T", 1, phase({0.01 * i, 0, 0.8}, 0.0), -50, freq});
+      for (int i = 0; i < 1000000; ++i) reads.push_back({10.0 + 1e-4 * i, "T", 1, phase({1.0, 0, 0.8}, 1.0), -50, freq});
+      for (int i = 0; i <= 100; ++i) reads.push_back({110.0 + 0.1 * i, "T", 1, phase({1.0 + 0.01 * i, 0, 0.8}, 0.0), -50, freq});
+    }
+    for (const char* m : {"relock", "holographic"}) {
+      rfid::TagLocalizationOptions o;
+      o.method = rfid::parse_tag_method(m);
+      const auto t0 = Clock::now();
+      const double c0 = thread_seconds();
+      const auto r = rfid::locate_tags(reads, traj, mounts, tags, o);
+      const double dt = seconds_since(t0), cpu = thread_seconds() - c0;
+      const auto& e = r.front().estimate;
+      std::printf("%-22s %-12s %zu reads: %.3f s, CPU %.3f s (locate_tags: placing, compressing, fitting), %s%s%s",
+                  with_pass ? "stop inside a pass" : "standing only", m, reads.size(), dt, cpu,
+                  rfid::status_text(e.status, "").c_str(), e.reason.empty() ? "" : ": ", e.reason.c_str());
+      if (e.status != rfid::TagStatus::kNotLocated) std::printf(", error %.4f m", (e.position - tag).norm());
+      std::printf("\n");
+    }
+  }
+  cv::setNumThreads(-1);
+  std::printf("\n");
 }
 
 // ---------------------------------------------------------------- AdaRF
@@ -137,7 +220,7 @@ std::map<std::string, rfid::TagReads> read_adarf_experiment(const std::vector<be
 void adarf(const std::string& root) {
   std::printf("== AdaRF real measurements (%s): one antenna on a 1 m slide, tags 0.45-0.9 m away\n", root.c_str());
   const auto truth = bench::adarf::read_truth(root + "/ground_truth_tags.csv");
-  const fs::path tmp = fs::temp_directory_path() / "relock_adarf";
+  const fs::path tmp = bench::adarf::extract_folder("relock_adarf");
   struct Method {
     const char* name;
     std::vector<double> err, err_located, time;
@@ -222,14 +305,15 @@ void adarf(const std::string& root) {
 // localized by the same locate_tags() it calls, with its default options:
 // the figures are those of `relock tags`. Per-tag rows (with Phase
 // ReLock's diagnostics, for the reliability calibration) go to OUT/per_tag.csv.
-void adarf_raw(const std::string& root, const fs::path& out) {
+void adarf_raw(const std::string& root, const fs::path& out, std::size_t n_variants_kept,
+               const std::vector<std::string>& splits) {
   std::printf("== AdaRF, every raw read through relock tags' code path (%s -> %s)\n", root.c_str(), out.c_str());
   const auto truth = bench::adarf::read_truth(root + "/ground_truth_tags.csv");
-  const fs::path tmp = fs::temp_directory_path() / "relock_adarf_extract";
+  const fs::path tmp = bench::adarf::extract_folder("relock_adarf_extract");
   fs::create_directories(out);
   std::ofstream rows((out / "per_tag.csv").string());
   rows << "split,experiment,epc,method,status,error_m,seconds,n_reads,residual_rad,position_std_m,join_margin,"
-          "one_sided,refine_shift_m,x_est,y_est,farthest_m\n";
+          "one_sided,refine_shift_m,x_est,y_est,farthest_m,score\n";
   struct Stats {
     std::vector<double> err, err_located, err_unreliable, time, farthest;
     std::size_t located = 0, unreliable = 0, not_located = 0, reads = 0;
@@ -253,9 +337,10 @@ void adarf_raw(const std::string& root, const fs::path& out) {
   variants.push_back({"relock-equal-no-refine", "relock", {}});
   variants.back().o.compression.floor_phase_std = 1e3;
   variants.back().o.relock.coherent_window = 0.0;
+  variants.resize(std::min(variants.size(), n_variants_kept));
   const std::size_t n_variants = variants.size();
   std::map<std::string, std::vector<Stats>> per_split;
-  for (const auto& ex : bench::adarf::list_experiments(root, {"D1_test", "D2_test", "D2_train"})) {
+  for (const auto& ex : bench::adarf::list_experiments(root, splits)) {
     const auto t = truth.find(ex.key());
     if (t == truth.end()) continue;
     std::set<std::string> epcs;
@@ -270,6 +355,10 @@ void adarf_raw(const std::string& root, const fs::path& out) {
     // each is localized from the others (locate() skips its own EPC).
     core::TagMap as_references;
     for (auto tag : tags.tags()) tag.role = core::TagRole::kReference, as_references.add(tag);
+    // The coherent (holographic) score at each estimate, on the compressed
+    // reads every method fits: which basin of the same objective it is in.
+    auto compressed = rfid::assemble_tag_reads(reads, traj, ant);
+    for (auto& [epc, r] : compressed) r = rfid::compress_reads(r);
     auto& split_stats = per_split[ex.split];
     split_stats.resize(n_variants);
     for (std::size_t k = 0; k < n_variants; ++k) {
@@ -289,7 +378,10 @@ void adarf_raw(const std::string& root, const fs::path& out) {
         rows << ex.split << ',' << ex.name << ',' << r.tag.epc << ',' << v.name << ','
              << rfid::status_text(e.status, "") << ',' << err << ',' << r.seconds << ',' << e.n_reads << ','
              << e.residual_rms << ',' << e.position_std << ',' << e.join_margin << ',' << e.one_sided << ','
-             << e.refine_shift << ',' << e.position.x() << ',' << e.position.y() << ',' << farthest << '\n';
+             << e.refine_shift << ',' << e.position.x() << ',' << e.position.y() << ',' << farthest << ',';
+        if (const auto c = compressed.find(r.tag.epc); c != compressed.end() && e.status != rfid::TagStatus::kNotLocated)
+          rows << rfid::Holographic().score(c->second, e.position);
+        rows << '\n';
         if (e.status == rfid::TagStatus::kNotLocated) {
           ++st.not_located;
           st.reasons[e.reason.substr(0, e.reason.find_first_of("0123456789("))]++;
@@ -328,7 +420,8 @@ void adarf_raw(const std::string& root, const fs::path& out) {
                   x.farthest.empty() ? 0.0 : *std::max_element(x.farthest.begin(), x.farthest.end()),
                   1e3 * percentile(x.time, 0.5), x.located, x.unreliable, x.not_located);
     }
-    std::printf("  relock / holographic: median %.2f, mean %.2f, time %.0f x faster\n",
+    if (n_variants >= 2)
+      std::printf("  relock / holographic: median %.2f, mean %.2f, time %.0f x faster\n",
                 percentile(st[0].err, 0.5) / percentile(st[1].err, 0.5), mean(st[0].err) / mean(st[1].err),
                 percentile(st[1].time, 0.5) / percentile(st[0].time, 0.5));
     std::printf("  relock located: median %.3f m over %zu; unreliable: median %.3f m over %zu\n",
@@ -402,10 +495,15 @@ int main(int argc, char** argv) {
     return "";
   };
   const bool all = args.empty();
-  if (all || std::find(args.begin(), args.end(), "--speed") != args.end()) speed();
+  if (all || std::find(args.begin(), args.end(), "--speed") != args.end()) speed(), standing();
   const std::string ad = all ? "../shared/data/adarf" : value("--adarf");
   if (const std::string raw = value("--adarf-raw"); !raw.empty())
-    adarf_raw(raw, value("--out").empty() ? fs::temp_directory_path() / "relock_adarf_raw" : fs::path(value("--out")));
+    adarf_raw(raw, value("--out").empty() ? fs::temp_directory_path() / "relock_adarf_raw" : fs::path(value("--out")),
+              std::find(args.begin(), args.end(), "--relock-only") != args.end()   ? 1
+              : std::find(args.begin(), args.end(), "--no-variants") != args.end() ? 3
+                                                                                   : 100,
+              value("--split").empty() ? std::vector<std::string>{"D1_test", "D2_test", "D2_train"}
+                                       : std::vector<std::string>{value("--split")});
   if (!ad.empty() && fs::exists(ad)) adarf(ad);
   const std::string cb = all ? "rawlogs/corridor_bench" : value("--corridor");
   if (!cb.empty() && fs::exists(cb + ".rawlog")) corridor(cb);

@@ -139,6 +139,76 @@ TEST(TagLocalization, BadInputIsRefusedOrNotLocatedWithItsReason) {
   }
 }
 
+TEST(TagLocalization, AMillionReadsOfAStopInAFadeDoNotMoveTheEstimate) {
+  // A 2 m pass past the tag, 1 cm between reads, sigma 0.1 rad; in its
+  // middle the robot stops for 10^6 reads whose phase is 1 rad off (a stop
+  // in a multipath fade). Compressed, the stop is one sample weighing two
+  // reads: it moves the estimate by what two reads 1 rad off would, a small
+  // part of what the same stop moves a fit that weighs it as 10^6 reads (a
+  // flooded fit has to match its phase).
+  std::mt19937_64 rng(16);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  const Eigen::Vector3d tag(1.0, 0.8, 0.8);
+  const double freq = 866.9e6;
+  const auto phase = [&](double x, double offset) {
+    return wrap_phase(round_trip_phase((Eigen::Vector3d(x, 0, 0.8) - tag).norm(), freq) + offset + noise(rng));
+  };
+  const core::AntennaMounts mounts{core::AntennaMount{1, 0.0, 0.0, 0.8, M_PI / 2, 100 * M_PI / 180}};
+  core::TagMap tags;
+  tags.add({"T", tag.x(), tag.y(), tag.z(), core::TagRole::kTarget});
+  std::vector<core::RfidRead> pass, stop;
+  for (int i = 0; i < 100; ++i) pass.push_back({0.1 * i, "T", 1, phase(0.01 * i, 0.0), -50, freq});
+  for (int i = 0; i < 1000000; ++i) stop.push_back({10.0 + 1e-4 * i, "T", 1, phase(1.0, 1.0), -50, freq});
+  for (int i = 0; i <= 100; ++i) pass.push_back({110.0 + 0.1 * i, "T", 1, phase(1.0 + 0.01 * i, 0.0), -50, freq});
+  core::Trajectory traj;
+  traj.push_back({0.0, {0.0, 0.0, 0.0}});
+  traj.push_back({10.0, {1.0, 0.0, 0.0}});
+  traj.push_back({110.0, {1.0, 0.0, 0.0}});
+  traj.push_back({120.0, {2.0, 0.0, 0.0}});
+  std::vector<core::RfidRead> all(pass.begin(), pass.begin() + 100);
+  all.insert(all.end(), stop.begin(), stop.end());
+  all.insert(all.end(), pass.begin() + 100, pass.end());
+  const TagLocalizationOptions o;
+  const TagEstimate alone = locate_tags(pass, traj, mounts, tags, o).front().estimate;
+  const TagEstimate with_stop = locate_tags(all, traj, mounts, tags, o).front().estimate;
+  ASSERT_EQ(alone.status, TagStatus::kLocated) << alone.reason;
+  ASSERT_EQ(with_stop.status, TagStatus::kLocated) << with_stop.reason;
+  EXPECT_EQ(with_stop.n_reads, all.size());
+  // The flooded fit: the same samples, the stop weighing its read count.
+  TagReads flooded = compress_reads(assemble_tag_reads(all, traj, mounts).at("T"));
+  double single = 0.0;
+  for (const auto& p : flooded.samples)
+    if (p.n_reads == 1) single = p.weight;
+  for (auto& p : flooded.samples)
+    if (p.n_reads > 1) p.weight = single * static_cast<double>(p.n_reads);
+  const TagEstimate flood = PhaseReLock().locate(flooded, tag.z());
+  const double shift = (with_stop.position - alone.position).norm(), flood_shift = (flood.position - alone.position).norm();
+  std::printf("the stop moved the estimate by %.2f mm, a flooded fit by %.2f mm (error %.2f mm without it)\n",
+              1e3 * shift, 1e3 * flood_shift, 1e3 * (alone.position - tag).norm());
+  EXPECT_LT(shift, 0.25 * flood_shift);
+  // The pass alone: within 4 reported standard deviations of the truth.
+  EXPECT_LT((alone.position - tag).norm(), 4.0 * alone.position_std);
+}
+
+TEST(Holographic, RefineClimbsToThePeakOfItsBasinBeyondOneStep) {
+  // Noiseless reads of a 2 m pass: the score's peak is the tag. Started
+  // 12 cm from it in depth (inside the main lobe, which is wide in depth),
+  // with steps of at most 5 cm, the ascent must reach it (a box of +-5 cm
+  // around the start would stop it on the slope, 7 cm short). The Newton
+  // steps use the analytic gradient and Hessian: a wrong one would not
+  // converge to a micrometre.
+  std::mt19937_64 rng(17);
+  const Eigen::Vector3d tag(1.0, 0.8, 0.8);
+  const TagReads r = synthetic_reads(line(0.0, 2.0, 0.0, 0.005), 0.8, M_PI / 2, tag, 0.0, rng);
+  const Holographic h;
+  for (const Eigen::Vector3d offset : {Eigen::Vector3d(0.0, 0.12, 0.0), Eigen::Vector3d(0.0, -0.12, 0.0),
+                                       Eigen::Vector3d(0.01, 0.03, 0.0)}) {
+    const auto [p, score] = h.refine(r, tag + offset, 0.05, false);
+    EXPECT_LT((p - tag).norm(), 1e-5) << offset.transpose();
+    EXPECT_NEAR(score, 1.0, 1e-9);
+  }
+}
+
 TEST(PhaseReLock, NeverReturnsAnEstimateOutsideTheReadRange) {
   // Short one-sided apertures of far tags: the phase is nearly linear along
   // the path and an unbounded fit runs along it. Every estimate must be

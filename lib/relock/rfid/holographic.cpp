@@ -1,10 +1,11 @@
 #include "relock/rfid/holographic.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <complex>
 #include <mutex>
-#include <nlopt.hpp>
+#include <Eigen/Dense>
 #include <opencv2/core/utility.hpp>
 
 #include "relock/rfid/phase_model.h"
@@ -63,52 +64,68 @@ double score_at(const Prepared& p, double x, double y, double z, std::vector<dou
   return s / p.total_weight;
 }
 
-// The score and its gradient: d|S_l|/dp = sum_i w_i (Im S_l cos a_i -
-// Re S_l sin a_i) / |S_l| * da_i/dp, with da_i/dp = -k_i (p - a_i) / d_i.
-struct Ascent {
-  const Prepared* p = nullptr;
-  Eigen::Vector3d start = Eigen::Vector3d::Zero();
-  bool fit_height = false;
-  mutable std::vector<double> re, im, c, sn, d;
-
-  // One pass for the per-read terms, kept for the gradient's second pass.
-  double operator()(const double* x, double* grad) const {
-    const Eigen::Vector3d q(x[0], x[1], fit_height ? x[2] : start.z());
-    const std::size_t n = p->k.size();
-    re.assign(p->n_links, 0.0);
-    im.assign(p->n_links, 0.0);
-    c.resize(n), sn.resize(n), d.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const double dx = q.x() - p->ax[i], dy = q.y() - p->ay[i], dz = q.z() - p->az[i];
-      d[i] = std::max(std::sqrt(dx * dx + dy * dy + dz * dz), 1e-9);
-      const double a = p->theta[i] - p->k[i] * d[i];
-      c[i] = std::cos(a), sn[i] = std::sin(a);
-      re[p->link[i]] += p->w[i] * c[i];
-      im[p->link[i]] += p->w[i] * sn[i];
-    }
-    double s = 0.0;
-    for (std::size_t l = 0; l < p->n_links; ++l) s += std::hypot(re[l], im[l]);
-    s /= p->total_weight;
-    if (grad) {
-      Eigen::Vector3d g = Eigen::Vector3d::Zero();
-      for (std::size_t i = 0; i < n; ++i) {
-        const int l = p->link[i];
-        const double mag = std::hypot(re[l], im[l]);
-        if (mag < 1e-300) continue;
-        const double dscore_da = p->w[i] * (im[l] * c[i] - re[l] * sn[i]) / mag;
-        const Eigen::Vector3d diff(q.x() - p->ax[i], q.y() - p->ay[i], q.z() - p->az[i]);
-        g -= dscore_da * p->k[i] / d[i] * diff;
-      }
-      g /= p->total_weight;
-      // NLopt minimizes: the negated score.
-      for (int k = 0; k < (fit_height ? 3 : 2); ++k) grad[k] = -g[k];
-    }
-    return -s;
-  }
+// The score, its gradient and its Hessian in one pass over the reads, for
+// the damped Newton ascent of refine(). Per link, with S = X + jY = sum_i
+// w_i exp(j a_i), a_i = theta_i - k_i d_i(p) and R = |S|:
+//   dR = (X dX + Y dY) / R,
+//   d2R = (dX dX' + dY dY' + X d2X + Y d2Y) / R - dR dR' / R,
+// dX = -sum w sin(a) g, dY = sum w cos(a) g, d2X = -sum w (cos(a) g g' +
+// sin(a) H), d2Y = sum w (cos(a) H - sin(a) g g'), with g = da/dp =
+// -k n and H = d2a/dp2 = -k (I - n n') / d, n = (p - a_i) / d.
+struct Local {
+  double score = 0.0;
+  Eigen::Vector3d grad = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d hess = Eigen::Matrix3d::Zero();
 };
 
-double ascent_objective(unsigned, const double* x, double* grad, void* data) {
-  return (*static_cast<const Ascent*>(data))(x, grad);
+Local local_score(const Prepared& p, const Eigen::Vector3d& q) {
+  // With g g' = k^2 n n' and H = -(k / d) (I - n n'), the second
+  // derivatives are d2X = sum (alpha_x n n' + beta_x I) and d2Y = sum
+  // (alpha_y n n' + beta_y I): per read a few scalar products into the six
+  // entries of a symmetric matrix, no 3 x 3 products.
+  struct Link {
+    double X = 0, Y = 0, bx = 0, by = 0;
+    Eigen::Vector3d dX = Eigen::Vector3d::Zero(), dY = Eigen::Vector3d::Zero();
+    std::array<double, 6> ax{}, ay{};  // xx, xy, xz, yy, yz, zz of sum alpha n n'
+  };
+  std::vector<Link> links(p.n_links);
+  for (std::size_t i = 0; i < p.k.size(); ++i) {
+    const double dx = q.x() - p.ax[i], dy = q.y() - p.ay[i], dz = q.z() - p.az[i];
+    const double d = std::max(std::sqrt(dx * dx + dy * dy + dz * dz), 1e-9);
+    const double nx = dx / d, ny = dy / d, nz = dz / d;
+    const double k = p.k[i], a = p.theta[i] - k * d;
+    const double wc = p.w[i] * std::cos(a), ws = p.w[i] * std::sin(a);
+    const double kk = k * k, kd = k / d;
+    const double alpha_x = -wc * kk - ws * kd, alpha_y = -ws * kk + wc * kd;
+    Link& l = links[static_cast<std::size_t>(p.link[i])];
+    l.X += wc, l.Y += ws;
+    l.bx += ws * kd, l.by -= wc * kd;
+    // g = -k n: dX = -sum ws g = sum ws k n, dY = sum wc g = -sum wc k n.
+    l.dX += Eigen::Vector3d(ws * k * nx, ws * k * ny, ws * k * nz);
+    l.dY -= Eigen::Vector3d(wc * k * nx, wc * k * ny, wc * k * nz);
+    const double nn[6] = {nx * nx, nx * ny, nx * nz, ny * ny, ny * nz, nz * nz};
+    for (int j = 0; j < 6; ++j) l.ax[j] += alpha_x * nn[j], l.ay[j] += alpha_y * nn[j];
+  }
+  const auto symmetric = [](const std::array<double, 6>& m, double diagonal) {
+    Eigen::Matrix3d out;
+    out << m[0] + diagonal, m[1], m[2], m[1], m[3] + diagonal, m[4], m[2], m[4], m[5] + diagonal;
+    return out;
+  };
+  Local out;
+  for (const Link& l : links) {
+    const double R = std::hypot(l.X, l.Y);
+    out.score += R;
+    if (R < 1e-300) continue;
+    const Eigen::Vector3d dR = (l.X * l.dX + l.Y * l.dY) / R;
+    out.grad += dR;
+    out.hess += (l.dX * l.dX.transpose() + l.dY * l.dY.transpose() + l.X * symmetric(l.ax, l.bx) +
+                 l.Y * symmetric(l.ay, l.by)) / R -
+                dR * dR.transpose() / R;
+  }
+  out.score /= p.total_weight;
+  out.grad /= p.total_weight;
+  out.hess /= p.total_weight;
+  return out;
 }
 
 struct Best {
@@ -146,29 +163,46 @@ double Holographic::score(const TagReads& reads, const Eigen::Vector3d& x) const
 
 std::pair<Eigen::Vector3d, double> Holographic::refine(const TagReads& reads, const Eigen::Vector3d& start,
                                                        double window, bool fit_height) const {
+  // Damped Newton ascent with the analytic Hessian, each step at most
+  // `window` long: started next to the optimum (the NLS solution) it
+  // converges in a few passes over the reads, where a quasi-Newton method
+  // needs tens. No box: an ascent stopped at a box's edge ends on the
+  // slope, neither at the fit nor at the coherent maximum (on AdaRF's
+  // single-channel reads the NLS solution is often more than 5 cm from the
+  // peak of its basin). Only improving steps are taken, so the ascent ends
+  // at the local maximum of the basin it starts in.
   const Prepared p = prepare(reads);
-  Ascent f;
-  f.p = &p;
-  f.start = start;
-  f.fit_height = fit_height;
-  const unsigned dim = fit_height ? 3 : 2;
-  nlopt::opt opt(nlopt::LD_LBFGS, dim);
-  opt.set_min_objective(ascent_objective, &f);
-  std::vector<double> x{start.x(), start.y(), start.z()}, lo(dim), hi(dim);
-  x.resize(dim);
-  for (unsigned k = 0; k < dim; ++k) lo[k] = x[k] - window, hi[k] = x[k] + window;
-  opt.set_lower_bounds(lo);
-  opt.set_upper_bounds(hi);
-  opt.set_xtol_abs(1e-5);  // 10 um: far below any error a phase fit has
-  opt.set_maxeval(100);
-  double value = 0.0;
-  try {
-    opt.optimize(x, value);
-  } catch (const std::runtime_error&) {
-    // x holds the best point found (roundoff or NLopt's generic failure).
+  const int dim = fit_height ? 3 : 2;
+  using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;
+  using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1>;
+  Eigen::Vector3d x = start;
+  Local cur = local_score(p, x);
+  double damping = 0.0;
+  for (int iter = 0; iter < 100; ++iter) {
+    const Small H = cur.hess.topLeftCorner(dim, dim);
+    const SmallVector g = cur.grad.head(dim);
+    // Minimize -score: the Newton step solves (-H + mu I) dx = g. mu starts
+    // at what makes -H positive definite, then follows the gain.
+    const Eigen::SelfAdjointEigenSolver<Small> eig(-H);
+    const double scale = std::max(eig.eigenvalues().cwiseAbs().maxCoeff(), 1e-12);
+    const double mu = std::max(damping, -eig.eigenvalues().minCoeff() + 1e-6 * scale);
+    const Small A = -H + mu * Small::Identity(dim, dim);
+    SmallVector dx = A.ldlt().solve(g);
+    if (dx.norm() > window) dx *= window / dx.norm();
+    const double moved = dx.norm();
+    if (!(moved >= 1e-6)) break;  // 1 um: far below any error a phase fit has
+    Eigen::Vector3d trial = x;
+    trial.head(dim) += dx;
+    const Local next = local_score(p, trial);
+    if (next.score >= cur.score) {
+      x = trial, cur = next;
+      damping = mu * 0.1;
+      if (moved < 1e-5) break;
+    } else {
+      damping = std::max(4.0 * mu, 1e-3 * scale);
+    }
   }
-  const Eigen::Vector3d q(x[0], x[1], fit_height ? x[2] : start.z());
-  return {q, -f(x.data(), nullptr)};
+  return {x, cur.score};
 }
 
 TagEstimate Holographic::locate(const TagReads& reads, double height, const SearchRegion& r) const {

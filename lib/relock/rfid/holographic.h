@@ -38,10 +38,11 @@ class Holographic {
   /// The score of one position (normalized: 1 for a perfect phase match).
   double score(const TagReads& reads, const Eigen::Vector3d& x) const;
 
-  /// The local maximum of the score nearest `start`, within `window` metres
-  /// of it in x and y (and z when `fit_height`): a gradient ascent
-  /// (L-BFGS, analytic gradient), for the final coherent refinement of a
-  /// Phase ReLock solution. Returns the position and its score.
+  /// The local maximum of the score whose basin holds `start`, in x and y
+  /// (and z when `fit_height`): a damped Newton ascent (analytic Hessian),
+  /// every step at most `window` metres long, only improving steps taken;
+  /// the final coherent refinement of a Phase ReLock solution. Returns the
+  /// position and its score.
   std::pair<Eigen::Vector3d, double> refine(const TagReads& reads, const Eigen::Vector3d& start, double window,
                                             bool fit_height) const;
 

@@ -15,30 +15,35 @@ namespace relock::rfid {
 namespace {
 
 // The reads taking part in a fit, with their phase as unwrapped and shifted
-// by the segment's 2 pi k.
+// by the segment's 2 pi k. The per-read quantities the cost needs are kept
+// in flat arrays (the cost is evaluated hundreds of times per tag).
 struct Problem {
   const TagReads* reads = nullptr;
   std::vector<std::size_t> sample;
   std::vector<double> theta;
   std::vector<double> wavenumber;  // 4 pi / lambda
   std::vector<double> weight;
+  std::vector<double> ax, ay, az;  // antenna position
+  std::vector<int> link;
   std::size_t n_links = 0;
   int dim = 2;
   double z = 0.0;  // fixed height when dim == 2
   std::vector<double> lower, upper;  // box bounds of the fitted coordinates
-  mutable std::vector<double> residual, link_sum, link_weight;
+  mutable std::vector<double> residual, distance, link_sum, link_weight, offset;
 
   void add(std::size_t i, double th) {
+    const PhaseSample& s = reads->samples[i];
     sample.push_back(i);
     theta.push_back(th);
-    wavenumber.push_back(4.0 * M_PI / wavelength(reads->samples[i].freq));
-    weight.push_back(reads->samples[i].weight);
+    wavenumber.push_back(4.0 * M_PI / wavelength(s.freq));
+    weight.push_back(s.weight);
+    ax.push_back(s.antenna.x()), ay.push_back(s.antenna.y()), az.push_back(s.antenna.z());
+    link.push_back(s.link);
   }
   void pop(std::size_t n) {
-    sample.resize(sample.size() - n);
-    theta.resize(theta.size() - n);
-    wavenumber.resize(wavenumber.size() - n);
-    weight.resize(weight.size() - n);
+    const std::size_t m = sample.size() - n;
+    sample.resize(m), theta.resize(m), wavenumber.resize(m), weight.resize(m);
+    ax.resize(m), ay.resize(m), az.resize(m), link.resize(m);
   }
   double total_weight() const {
     double w = 0.0;
@@ -56,16 +61,19 @@ struct Problem {
   }
   Eigen::Vector3d point(const double* x) const { return {x[0], x[1], dim == 3 ? x[2] : z}; }
 
-  // The offsets c_link at `p`: the weighted mean of k d - theta' over each link, negated.
+  // The offsets c_link at `p`: the weighted mean of k d - theta' over each
+  // link, negated. Leaves every read's distance and k d - theta' behind.
   void offsets(const Eigen::Vector3d& p, std::vector<double>& c) const {
     link_sum.assign(n_links, 0.0);
     link_weight.assign(n_links, 0.0);
     residual.resize(sample.size());
+    distance.resize(sample.size());
     for (std::size_t i = 0; i < sample.size(); ++i) {
-      const auto& s = reads->samples[sample[i]];
-      residual[i] = wavenumber[i] * (s.antenna - p).norm() - theta[i];
-      link_sum[s.link] += weight[i] * residual[i];
-      link_weight[s.link] += weight[i];
+      const double dx = p.x() - ax[i], dy = p.y() - ay[i], dz = p.z() - az[i];
+      distance[i] = std::sqrt(dx * dx + dy * dy + dz * dz);
+      residual[i] = wavenumber[i] * distance[i] - theta[i];
+      link_sum[link[i]] += weight[i] * residual[i];
+      link_weight[link[i]] += weight[i];
     }
     c.assign(n_links, 0.0);
     for (std::size_t l = 0; l < n_links; ++l)
@@ -74,23 +82,21 @@ struct Problem {
 
   double cost(const double* x, double* grad) const {
     const Eigen::Vector3d p = point(x);
-    std::vector<double> c;
-    offsets(p, c);
-    double f = 0.0;
-    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    offsets(p, offset);
+    double f = 0.0, gx = 0.0, gy = 0.0, gz = 0.0;
     for (std::size_t i = 0; i < sample.size(); ++i) {
-      const auto& s = reads->samples[sample[i]];
-      const double e = residual[i] + c[s.link];
+      const double e = residual[i] + offset[link[i]];
       f += weight[i] * e * e;
       if (grad) {
-        const Eigen::Vector3d diff = p - s.antenna;
-        const double d = std::max(diff.norm(), 1e-9);
         // The offsets' own derivative terms sum to zero per link (they are optimal).
-        g += 2.0 * weight[i] * e * wavenumber[i] / d * diff;
+        const double a = 2.0 * weight[i] * e * wavenumber[i] / std::max(distance[i], 1e-9);
+        gx += a * (p.x() - ax[i]), gy += a * (p.y() - ay[i]), gz += a * (p.z() - az[i]);
       }
     }
-    if (grad)
-      for (int k = 0; k < dim; ++k) grad[k] = g[k];
+    if (grad) {
+      grad[0] = gx, grad[1] = gy;
+      if (dim == 3) grad[2] = gz;
+    }
     return f;
   }
 };
@@ -104,13 +110,15 @@ struct Fit {
   double cost = 0.0;
 };
 
-Fit fit(const Problem& pb, const Eigen::Vector3d& start, int max_evaluations) {
+// `xtol`: the step, m, below which the fit stops; the starts' fits only pick
+// the basin (their winner is refitted), so 0.1 mm is enough there.
+Fit fit(const Problem& pb, const Eigen::Vector3d& start, int max_evaluations, double xtol = 1e-7) {
   nlopt::opt opt(nlopt::LD_LBFGS, static_cast<unsigned>(pb.dim));
   opt.set_min_objective(objective, const_cast<Problem*>(&pb));
   opt.set_lower_bounds(pb.lower);
   opt.set_upper_bounds(pb.upper);
-  opt.set_xtol_abs(1e-7);
-  opt.set_ftol_rel(1e-12);
+  opt.set_xtol_abs(xtol);
+  opt.set_ftol_rel(xtol < 1e-6 ? 1e-12 : 1e-8);
   opt.set_maxeval(max_evaluations);
   const Eigen::Vector3d inside = pb.clamp(start);
   std::vector<double> x{inside.x(), inside.y()};
@@ -251,9 +259,10 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
       // The starts are compared on every m-th read of the segment (its
       // phase is unwrapped already, so fewer reads trace the same cost
       // curve); the winner is then fitted on all of them.
-      Problem coarse = pb;
+      Problem coarse;
+      coarse.reads = pb.reads, coarse.n_links = pb.n_links, coarse.dim = pb.dim, coarse.z = pb.z;
+      coarse.lower = pb.lower, coarse.upper = pb.upper;
       const std::size_t m = std::max<std::size_t>(1, s0.index.size() / o_.start_samples);
-      coarse.pop(coarse.sample.size());
       for (std::size_t i = 0; i < s0.index.size(); i += m) coarse.add(s0.index[i], s0.phase[i]);
       Fit behind;
       behind.cost = std::numeric_limits<double>::infinity();
@@ -262,7 +271,7 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
         const double Dh = std::sqrt(std::max(D * D - dz * dz, 0.01));
         Eigen::Vector3d start = closest.antenna + Dh * beam;
         start.z() = z;
-        const Fit f = fit(coarse, start, o_.max_evaluations);
+        const Fit f = fit(coarse, start, o_.max_evaluations, 1e-4);
         Fit& slot = in_front(f) ? best : behind;
         if (f.cost < slot.cost) slot = f;
       }
@@ -272,7 +281,7 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
         Eigen::Vector3d q = behind.p - closest.antenna;
         q -= 2.0 * (q - q.dot(dir) * dir);
         q.z() = behind.p.z() - closest.antenna.z();
-        const Fit f = fit(coarse, closest.antenna + q, o_.max_evaluations);
+        const Fit f = fit(coarse, closest.antenna + q, o_.max_evaluations, 1e-4);
         best = in_front(f) || f.cost < behind.cost ? f : behind;
       }
       best = fit(pb, best.p, o_.max_evaluations);
@@ -339,19 +348,23 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
   // Covariance: sigma^2 (J^T J)^-1 over the coordinates and the link offsets.
   const auto covariance = [&](const Problem& p, const Fit& f, Eigen::Matrix3d& cov, double& rms) {
     const std::size_t N = p.sample.size(), L = p.n_links, P = static_cast<std::size_t>(p.dim);
-    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(N, P + L);
-    for (std::size_t i = 0; i < N; ++i) {
-      const auto& s = reads.samples[p.sample[i]];
-      const Eigen::Vector3d diff = f.p - s.antenna;
-      const double sw = std::sqrt(p.weight[i]);
-      const Eigen::Vector3d dr = sw * p.wavenumber[i] / std::max(diff.norm(), 1e-9) * diff;
-      for (std::size_t k = 0; k < P; ++k) J(i, k) = dr[k];
-      J(i, P + s.link) = sw;
-    }
+    // J^T J accumulated read by read (J's row: sqrt(w) (k (p - a) / d, the link's unit)).
+    Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(P + L, P + L);
     std::vector<bool> used(L, false);
-    for (std::size_t i = 0; i < N; ++i) used[reads.samples[p.sample[i]].link] = true;
+    for (std::size_t i = 0; i < N; ++i) {
+      const Eigen::Vector3d diff(f.p.x() - p.ax[i], f.p.y() - p.ay[i], f.p.z() - p.az[i]);
+      const Eigen::Vector3d dr = p.wavenumber[i] / std::max(diff.norm(), 1e-9) * diff;
+      const std::size_t l = P + static_cast<std::size_t>(p.link[i]);
+      const double w = p.weight[i];
+      for (std::size_t a = 0; a < P; ++a) {
+        for (std::size_t b = 0; b < P; ++b) JtJ(a, b) += w * dr[a] * dr[b];
+        JtJ(a, l) += w * dr[a];
+        JtJ(l, a) += w * dr[a];
+      }
+      JtJ(l, l) += w;
+      used[static_cast<std::size_t>(p.link[i])] = true;
+    }
     const std::size_t n_used = static_cast<std::size_t>(std::count(used.begin(), used.end(), true));
-    Eigen::MatrixXd JtJ = J.transpose() * J;
     for (std::size_t l = 0; l < L; ++l)
       if (!used[l]) JtJ(P + l, P + l) = 1.0;  // an unused offset: decoupled
     const double dof = static_cast<double>(N) - static_cast<double>(P + n_used);
@@ -373,7 +386,8 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
   };
   Eigen::Matrix3d cov;
   double rms = 0;
-  covariance(pb, best, cov, rms);
+  // Needed here only to decide on the height; the refinement below recomputes it.
+  if (fit_height || !(o_.coherent_window > 0)) covariance(pb, best, cov, rms);
   est.height_estimated = fit_height;
   if (fit_height && !(std::sqrt(std::max(cov(2, 2), 0.0)) <= o_.max_height_std)) {
     // The path does not make the height observable: assume it.

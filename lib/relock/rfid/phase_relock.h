@@ -16,7 +16,7 @@ struct PhaseReLockOptions {
   std::size_t min_links = 1;
   double min_aperture = 0.05;        // m; antenna positions spanning less: not located
   double max_range = 6.0;            // m; no antenna reads a passive tag farther: the fit stays within it, beyond is not located
-  double coherent_window = 0.05;     // m; the final coherent refinement's window around the fit (0: none)
+  double coherent_window = 0.05;     // m; the longest step of the final coherent refinement's ascent (0: none)
   double default_height = 0.8;       // m, when the height is unknown and unobservable
   double max_height_std = 0.1;       // m; a worse-determined height is assumed instead
   // The reliability tests, calibrated on AdaRF's real reads (docs/BENCHMARKS.md):

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "relock/core/error.h"
+#include "relock/core/pose.h"
 #include "relock/rfid/phase_model.h"
 
 namespace relock::rfid {
@@ -11,7 +12,10 @@ namespace relock::rfid {
 TagReads make_tag_reads(std::string epc, std::vector<PhaseSample> samples) {
   TagReads out;
   out.epc = std::move(epc);
-  std::stable_sort(samples.begin(), samples.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  const auto earlier = [](const PhaseSample& a, const PhaseSample& b) { return a.t < b.t; };
+  // Reads arrive in time order: checking is linear, a merge sort of 10^6
+  // samples moves them all ~20 times.
+  if (!std::is_sorted(samples.begin(), samples.end(), earlier)) std::stable_sort(samples.begin(), samples.end(), earlier);
   std::vector<Eigen::Vector3d> last;
   std::vector<double> travel;
   for (auto& s : samples) {
@@ -46,7 +50,7 @@ namespace {
 // The reads of one link gathered into one bin.
 struct Bin {
   Eigen::Vector3d antenna = Eigen::Vector3d::Zero();
-  double cos_sum = 0, sin_sum = 0, bore_cos = 0, bore_sin = 0, rssi = 0;
+  double cos_sum = 0, sin_sum = 0, bore_offset = 0, rssi = 0;
   double start_travel = 0, last_t = 0;
   std::size_t n = 0;
   const PhaseSample* first = nullptr;
@@ -57,7 +61,11 @@ struct Bin {
     const double m = static_cast<double>(s.n_reads);
     antenna += m * s.antenna;
     cos_sum += m * std::cos(s.theta), sin_sum += m * std::sin(s.theta);
-    bore_cos += std::cos(s.boresight), bore_sin += std::sin(s.boresight);
+    // The boresights' mean as offsets from the first read's, reduced to
+    // (-pi, pi]: within a bin they differ little, and no trigonometry per read.
+    double offset = s.boresight - first->boresight;
+    if (offset > M_PI || offset <= -M_PI) offset = core::wrap_to_pi(offset);
+    bore_offset += m * offset;
     rssi += m * s.rssi;
     last_t = last_read_time(s);
     n += s.n_reads;
@@ -69,7 +77,7 @@ struct Bin {
     p.antenna = antenna / m;
     p.span = last_t - first->t;
     p.theta = wrap_phase(std::atan2(sin_sum, cos_sum));
-    p.boresight = std::atan2(bore_sin, bore_cos);
+    p.boresight = core::wrap_to_pi(first->boresight + bore_offset / m);
     p.rssi = rssi / m;
     p.n_reads = n;
     // -2 ln R is the variance of a wrapped normal whose mean resultant
@@ -121,7 +129,14 @@ double aperture_extent(const TagReads& reads) {
 std::map<std::string, TagReads> assemble_tag_reads(const std::vector<core::RfidRead>& reads,
                                                    const core::Trajectory& trajectory,
                                                    const core::AntennaMounts& mounts, std::size_t* dropped) {
+  // Each tag's samples allocated once: 10^6 reads of a tag would otherwise
+  // be copied ~20 times as the vector grows.
   std::map<std::string, std::vector<PhaseSample>> per_tag;
+  {
+    std::map<std::string, std::size_t> count;
+    for (const auto& r : reads) ++count[r.epc];
+    for (const auto& [epc, n] : count) per_tag[epc].reserve(n);
+  }
   std::size_t n_dropped = 0;
   for (const auto& r : reads) {
     const auto* m = core::find_antenna(mounts, r.antenna);

@@ -1,47 +1,66 @@
-#include <unistd.h>
-
 #include <mrpt/maps/COccupancyGridMap2D.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 
 #include "cli.h"
 #include "commands.h"
+#include "progress_bar.h"
 #include "relock/core/error.h"
 #include "relock/core/files.h"
 #include "relock/io/map_loader.h"
 #include "relock/io/tum.h"
-#include "relock/lidar/icp_slam.h"
+#include "relock/lidar/map_builder.h"
 
 namespace relock::app {
 
 int map_command(const Args& args) {
   TCLAP::CmdLine cmd(
-      "Builds an occupancy grid from a mapping run (odometry + 2D lidar) with MRPT's ICP-SLAM, for localizing "
-      "on your own site afterwards. Writes the grid (.gridmap.gz), a PNG with a ROS map_server YAML beside it, "
-      "and the corrected trajectory (<stem>.tum).",
+      "Builds an occupancy grid from a mapping run (odometry + 2D lidar), for localizing on your own site "
+      "afterwards: --method graph (ICP odometry, verified loop closures, pose-graph optimisation), rbpf (MRPT's "
+      "Rao-Blackwellized particle filter) or icp (MRPT's ICP-SLAM, no loop closure). Writes the grid "
+      "(.gridmap.gz), a PNG with a ROS map_server YAML beside it, and the builder's trajectory (<stem>.tum, one "
+      "pose per scan). Options: a [map] section (docs/FORMATS.md). On a terminal, a progress bar on stderr.",
       ' ', RELOCK_VERSION);
   TCLAP::UnlabeledValueArg<std::string> file("rawlog", "the mapping run", true, "", "mapping.rawlog", cmd);
   TCLAP::ValueArg<std::string> out("", "out", "the map to write (.gridmap.gz)", true, "", "map.gridmap.gz", cmd);
-  TCLAP::ValueArg<double> res("", "resolution", "cell size, m", false, 0.05, "m", cmd);
-  TCLAP::ValueArg<double> range("", "max-range", "rays longer than this are left out, m", false, 30.0, "m", cmd);
+  TCLAP::ValueArg<std::string> method("", "method", "graph | rbpf | icp (default: [map] method, graph)", false, "", "NAME", cmd);
+  TCLAP::ValueArg<std::string> config("", "config", "an .ini file with a [map] section", false, "", "MAP.ini", cmd);
+  TCLAP::MultiArg<std::string> set("", "set", "override a key, e.g. --set map.loop_radius=4", false, "map.key=value", cmd);
+  TCLAP::ValueArg<std::string> trajectory("", "trajectory", "also write the builder's trajectory here (TUM)", false, "",
+                                          "FILE.tum", cmd);
+  TCLAP::ValueArg<double> res("", "resolution", "cell size, m (default: [map] resolution, 0.05)", false, 0.05, "m", cmd);
+  TCLAP::ValueArg<double> range("", "max-range", "rays longer than this are left out, m (default: [map] max_range, 30)",
+                                false, 30.0, "m", cmd);
+  TCLAP::ValueArg<std::string> save("", "save-options", "write the effective [map] options to this .ini first", false, "",
+                                    "MAP.ini", cmd);
+  TCLAP::SwitchArg quiet("q", "quiet", "no progress bar and no closing line", cmd);
   if (!parse(cmd, args)) return 0;
   const std::string stem = strip_suffixes(out.getValue(), {".gz", ".gridmap"});
   if (stem + ".gridmap.gz" != out.getValue()) throw Error("--out must end in .gridmap.gz (is '" + out.getValue() + "')");
-  lidar::IcpSlamOptions o;
-  o.resolution = res.getValue();
-  o.max_range = range.getValue();
-  const bool tty = isatty(fileno(stdout));
-  const auto result = lidar::build_map_icp_slam(file.getValue(), o, [&](double f) {
-    if (tty) std::printf("\rmap: %3.0f %%", 100 * f), std::fflush(stdout);
-  });
-  if (tty) std::printf("\n");
+  std::vector<std::string> overrides = set.getValue();
+  if (method.isSet()) overrides.push_back("map.method=" + method.getValue());
+  if (res.isSet()) overrides.push_back("map.resolution=" + std::to_string(res.getValue()));
+  if (range.isSet()) overrides.push_back("map.max_range=" + std::to_string(range.getValue()));
+  const auto options = lidar::load_map_options(config.getValue(), overrides);
+  if (save.isSet()) lidar::save_map_options(save.getValue(), options);
+  ProgressBar bar(quiet.getValue());
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto result = lidar::build_map(file.getValue(), options,
+                                       [&](double f) { bar.update("map (" + options.method + ")", f, f, ""); });
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  bar.clear();
   io::save_gridmap(out.getValue(), *result.grid);
   io::save_map_image(stem + ".png", *result.grid, true);
   io::write_tum(stem + ".tum", result.path);
-  std::printf("wrote %s (+ %s.png, %s.yaml, %s.tum): %zu keyframes, %.1f m x %.1f m\n", out.getValue().c_str(), stem.c_str(),
-              stem.c_str(), stem.c_str(), result.keyframes, result.grid->getXMax() - result.grid->getXMin(),
-              result.grid->getYMax() - result.grid->getYMin());
+  if (trajectory.isSet()) io::write_tum(trajectory.getValue(), result.path);
+  if (quiet.getValue()) return 0;
+  std::printf("wrote %s (+ %s.png, %s.yaml, %s.tum): %s, %zu keyframes", out.getValue().c_str(), stem.c_str(), stem.c_str(),
+              stem.c_str(), options.method.c_str(), result.keyframes);
+  if (options.method == "graph") std::printf(", %zu loop closures (%zu candidates refused)", result.loop_closures, result.loop_rejected);
+  std::printf(", %.1f m x %.1f m, %.1f s\n", result.grid->getXMax() - result.grid->getXMin(),
+              result.grid->getYMax() - result.grid->getYMin(), secs);
   return 0;
 }
 

@@ -1,9 +1,10 @@
 // The MIT CSAIL log of the SLAM benchmark (Kümmerle et al. 2009), scored with
-// its relations: odometry, relock map (ICP-SLAM) and lidar-only tracking on
-// that map, side by side.
+// its relations: odometry, relock map's builders (ICP-SLAM and graph; rbpf
+// with --rbpf) and lidar-only tracking on each builder's map, side by side.
 //
-//   relock_slam_bench [DIR] [NAME=trajectory.tum ...]   (DIR: ../shared/data/slam-benchmark-2d)
+//   relock_slam_bench [DIR] [--rbpf | --no-build] [--png PREFIX] [NAME=trajectory.tum ...]   (DIR: ../shared/data/slam-benchmark-2d)
 //
+// --png PREFIX writes each builder's map as PREFIX<method>.png.
 // Each NAME=FILE (a TUM trajectory, e.g. MRPT's rbpf-slam path converted to
 // TUM, docs/BENCHMARKS.md) is scored with the same relations, beside.
 #include <mrpt/maps/COccupancyGridMap2D.h>
@@ -11,6 +12,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -19,7 +21,8 @@
 #include "relock/io/carmen.h"
 #include "relock/io/rawlog_reader.h"
 #include "relock/io/tum.h"
-#include "relock/lidar/icp_slam.h"
+#include "relock/io/map_loader.h"
+#include "relock/lidar/map_builder.h"
 #include "relock/tracking/odometry_tracker.h"
 #include "relock/tracking/particle_filter_tracker.h"
 
@@ -29,8 +32,22 @@ namespace fs = std::filesystem;
 int main(int argc, char** argv) {
   const std::string dir = argc > 1 ? argv[1] : "../shared/data/slam-benchmark-2d";
   std::vector<std::pair<std::string, std::string>> extra;  // name, TUM file
+  std::vector<std::string> methods{"icp", "graph"};
+  std::string png;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--no-build") {  // only score the given trajectories (and odometry)
+      methods.clear();
+      continue;
+    }
+    if (a == "--rbpf") {
+      methods.push_back("rbpf");
+      continue;
+    }
+    if (a == "--png" && i + 1 < argc) {
+      png = argv[++i];
+      continue;
+    }
     const auto eq = a.find('=');
     if (eq == std::string::npos) return std::printf("expected NAME=trajectory.tum, got '%s'\n", argv[i]), 1;
     extra.emplace_back(a.substr(0, eq), a.substr(eq + 1));
@@ -50,18 +67,35 @@ int main(int argc, char** argv) {
   io::write_rawlog(rec, rawlog, io::RawlogFormat::kObservationsOnly);
   const auto relations = eval::read_relations(rel);
 
-  const auto t0 = std::chrono::steady_clock::now();
-  const auto slam = lidar::build_map_icp_slam(rawlog, {});
-  const double t_map = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
-  tracking::OdometryTracker odo(slam.path.poses().front().pose);
+  struct Built {
+    std::string method;
+    lidar::IcpSlamResult map;
+    double seconds;
+    std::unique_ptr<tracking::ParticleFilterTracker> lidar;
+  };
+  std::vector<Built> built;
+  for (const auto& m : methods) {
+    lidar::MapOptions mo;
+    mo.method = m;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto map = lidar::build_map(rawlog, mo);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!png.empty()) io::save_map_image(png + m + ".png", *map.grid, false);
+    std::printf("%s: %zu keyframes, %zu loop closures, %zu candidates refused, %.1f s\n", m.c_str(), map.keyframes,
+                map.loop_closures, map.loop_rejected, secs);
+    built.push_back({m, std::move(map), secs, nullptr});
+  }
+  if (built.empty() && extra.empty()) return std::printf("nothing to score\n"), 1;
+  tracking::OdometryTracker odo(built.empty() ? io::read_tum(extra.front().second).poses().front().pose
+                                              : built.front().map.path.poses().front().pose);
   tracking::FilterOptions fo;
-  tracking::ParticleFilterTracker lidar("lidar", slam.grid, fo, slam.path.poses().front().pose);
+  for (auto& b : built)
+    b.lidar = std::make_unique<tracking::ParticleFilterTracker>("lidar", b.map.grid, fo, b.map.path.poses().front().pose);
   io::RawlogReader reader(rawlog);
   io::RawlogEvent ev;
   while (reader.next(ev)) {
     odo.process(ev);
-    lidar.process(ev);
+    for (auto& b : built) b.lidar->process(ev);
   }
   const double duration = rec.scans.back().t - rec.scans.front().t;
   std::printf("== MIT CSAIL (%zu scans, %.0f s, %zu relations), relations metric: mean (std)\n", rec.scans.size(), duration,
@@ -76,10 +110,14 @@ int main(int argc, char** argv) {
                 secs);
   };
   row("odometry", odo.trajectory(), 0.0);
-  row("relock map (ICP-SLAM, no loop closure)", slam.path, t_map);
-  row("lidar PF on that map", lidar.trajectory(), lidar.report().seconds);
+  for (const auto& b : built) {
+    row(("relock map --method " + b.method).c_str(), b.map.path, b.seconds);
+    row(("  lidar PF on the " + b.method + " map").c_str(), b.lidar->trajectory(), b.lidar->report().seconds);
+  }
   for (const auto& [name, file] : extra) row(name.c_str(), io::read_tum(file), 0.0);
-  std::printf("lidar PF throughput: %.0f x real time (%.2f ms per scan)\n", duration / lidar.report().seconds,
-              1e3 * lidar.report().seconds / rec.scans.size());
+  for (const auto& b : built)
+    std::printf("%s map builder: %.1f x real time; lidar PF on its map: %.0f x real time (%.2f ms per scan)\n",
+                b.method.c_str(), duration / b.seconds, duration / b.lidar->report().seconds,
+                1e3 * b.lidar->report().seconds / rec.scans.size());
   return 0;
 }

@@ -33,9 +33,13 @@ add_library(relock STATIC
   relock/eval/relations.cpp
   relock/eval/statistics.cpp
   relock/eval/trajectory_metrics.cpp
+  relock/lidar/graph_slam.cpp
   relock/lidar/icp_matcher.cpp
   relock/lidar/icp_slam.cpp
   relock/lidar/likelihood_grid.cpp
+  relock/lidar/map_builder.cpp
+  relock/lidar/map_options.cpp
+  relock/lidar/rbpf_slam.cpp
   relock/pipeline/run.cpp
   relock/pipeline/run_options.cpp
   relock/report/heat_map.cpp
@@ -72,5 +76,6 @@ add_library(relock::relock ALIAS relock)
 target_include_directories(relock PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(relock
   PUBLIC relock_mrpt mrpt::maps mrpt::obs mrpt::config mrpt::io Eigen3::Eigen
-  PRIVATE mrpt::slam mrpt::bayes NLopt::nlopt nlohmann_json::nlohmann_json ${OpenCV_LIBS})
-target_include_directories(relock SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  PRIVATE mrpt::slam mrpt::bayes mrpt::graphs NLopt::nlopt nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+target_include_directories(relock SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS}
+  $<TARGET_PROPERTY:mrpt::graphslam,INTERFACE_INCLUDE_DIRECTORIES>)

@@ -17,6 +17,7 @@ add_executable(relock_tests
   rfid/pose_fit_test.cpp
   rfid/corridor_bench_test.cpp
   rfid/tag_localization_test.cpp
+  lidar/graph_slam_test.cpp
   lidar/icp_slam_test.cpp
   lidar/likelihood_grid_test.cpp
   correction/drift_correction_test.cpp

@@ -199,7 +199,13 @@ void load_ini_file(const std::string& path, const std::vector<std::string>& over
   std::ifstream in(path);
   std::stringstream text;
   text << in.rdbuf();
-  mrpt::config::CConfigFileMemory cfg(text.str());
+  load_ini_text(text.str(), path, overrides, sections);
+}
+
+void load_ini_text(const std::string& text, const std::string& source, const std::vector<std::string>& overrides,
+                   const std::vector<IniSection>& sections) {
+  const std::string& path = source;
+  mrpt::config::CConfigFileMemory cfg(text);
   for (const auto& ov : overrides) {
     const auto dot = ov.find('.'), eq = ov.find('=');
     if (dot == std::string::npos || eq == std::string::npos || dot == 0 || dot > eq)

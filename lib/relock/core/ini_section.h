@@ -73,6 +73,9 @@ void require_known_sections(const mrpt::config::CConfigFileBase& cfg,
 /// of the file that is not in `sections` is an error.
 void load_ini_file(const std::string& path, const std::vector<std::string>& overrides,
                    const std::vector<IniSection>& sections);
+/// The same for `.ini` text; errors name `source`.
+void load_ini_text(const std::string& text, const std::string& source, const std::vector<std::string>& overrides,
+                   const std::vector<IniSection>& sections);
 /// Writes `sections` as an `.ini` file (complete or not at all), `header`
 /// as a leading comment.
 void save_ini_file(const std::string& path, const std::string& header, const std::vector<IniSection>& sections);

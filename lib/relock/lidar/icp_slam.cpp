@@ -13,8 +13,56 @@
 
 #include "relock/core/error.h"
 #include "relock/io/rawlog_reader.h"
+#include "relock/lidar/odometry_action.h"
 
 namespace relock::lidar {
+
+std::shared_ptr<mrpt::obs::CObservation2DRangeScan> limit_range(const mrpt::obs::CObservation2DRangeScan& scan,
+                                                                double max_range) {
+  auto out = std::make_shared<mrpt::obs::CObservation2DRangeScan>(scan);
+  for (std::size_t i = 0; i < out->getScanSize(); ++i)
+    if (out->getScanRange(i) > max_range) out->setScanRangeValidity(i, false);
+  return out;
+}
+
+void for_each_scan(const std::string& rawlog, double max_range, const ScanVisitor& visit,
+                   const std::function<void(double)>& progress) {
+  // Count scans first, for the progress.
+  std::size_t total = 0;
+  {
+    io::RawlogReader r(rawlog);
+    io::RawlogEvent e;
+    while (r.next(e)) total += std::holds_alternative<io::ScanEvent>(e);
+  }
+  if (total == 0) throw Error(rawlog + ": no 2D scan to build a map from");
+  io::RawlogReader reader(rawlog);
+  io::RawlogEvent ev;
+  std::optional<core::Pose2D> odo, odo_used;
+  std::size_t done = 0;
+  while (reader.next(ev)) {
+    if (const auto* o2 = std::get_if<io::OdometryEvent>(&ev)) {
+      odo = o2->sample.pose;
+      continue;
+    }
+    const auto* s = std::get_if<io::ScanEvent>(&ev);
+    if (!s) continue;
+    std::optional<core::Pose2D> inc;
+    if (odo) inc = core::relative(*odo, odo_used ? *odo_used : *odo), odo_used = odo;
+    visit(s->t, limit_range(*s->scan, max_range), inc);
+    if (progress && ++done % 50 == 0) progress(static_cast<double>(done) / total);
+  }
+}
+
+mrpt::obs::CActionCollection odometry_action(const core::Pose2D& motion,
+                                             const mrpt::obs::CActionRobotMovement2D::TMotionModelOptions& noise,
+                                             mrpt::Clock::time_point stamp) {
+  mrpt::obs::CActionRobotMovement2D act;
+  act.computeFromOdometry(mrpt::poses::CPose2D(motion.x, motion.y, motion.yaw), noise);
+  act.timestamp = stamp;
+  mrpt::obs::CActionCollection acts;
+  acts.insert(act);
+  return acts;
+}
 
 IcpSlamResult build_map_icp_slam(const std::string& rawlog, const IcpSlamOptions& o,
                                  const std::function<void(double)>& progress) {
@@ -39,48 +87,16 @@ IcpSlamResult build_map_icp_slam(const std::string& rawlog, const IcpSlamOptions
   builder.ICP_params.loadFromConfigFile(mem, "ICP");
   builder.initialize();
 
-  // Count scans first, for the progress.
-  std::size_t total = 0;
-  {
-    io::RawlogReader r(rawlog);
-    io::RawlogEvent e;
-    while (r.next(e)) total += std::holds_alternative<io::ScanEvent>(e);
-  }
-  if (total == 0) throw Error(rawlog + ": no 2D scan to build a map from");
-
   IcpSlamResult out;
-  io::RawlogReader reader(rawlog);
-  io::RawlogEvent ev;
-  std::optional<core::Pose2D> odo, odo_used;
-  std::size_t done = 0;
   mrpt::obs::CActionRobotMovement2D::TMotionModelOptions motion;
-  while (reader.next(ev)) {
-    if (const auto* o2 = std::get_if<io::OdometryEvent>(&ev)) {
-      odo = o2->sample.pose;
-      continue;
-    }
-    const auto* s = std::get_if<io::ScanEvent>(&ev);
-    if (!s) continue;
-    auto scan = std::make_shared<mrpt::obs::CObservation2DRangeScan>(*s->scan);
-    // Keep long rays out of the map: far walls are seen too sparsely to match.
-    for (std::size_t i = 0; i < scan->getScanSize(); ++i)
-      if (scan->getScanRange(i) > o.max_range) scan->setScanRangeValidity(i, false);
-    mrpt::obs::CActionCollection acts;
-    if (odo) {
-      const core::Pose2D inc = core::relative(*odo, odo_used ? *odo_used : *odo);
-      mrpt::obs::CActionRobotMovement2D act;
-      act.computeFromOdometry(mrpt::poses::CPose2D(inc.x, inc.y, inc.yaw), motion);
-      act.timestamp = scan->timestamp;
-      acts.insert(act);
-      odo_used = odo;
-    }
+  for_each_scan(rawlog, o.max_range, [&](double t, const auto& scan, const std::optional<core::Pose2D>& inc) {
     mrpt::obs::CSensoryFrame sf;
     sf.insert(scan);
+    auto acts = inc ? odometry_action(*inc, motion, scan->timestamp) : mrpt::obs::CActionCollection{};
     builder.processActionObservation(acts, sf);
     const auto pose = builder.getCurrentPoseEstimation()->getMeanVal();
-    if (out.path.empty() || s->t > out.path.end_time()) out.path.push_back({s->t, {pose.x(), pose.y(), pose.yaw()}});
-    if (progress && ++done % 50 == 0) progress(static_cast<double>(done) / total);
-  }
+    if (out.path.empty() || t > out.path.end_time()) out.path.push_back({t, {pose.x(), pose.y(), pose.yaw()}});
+  }, progress);
   mrpt::maps::CSimpleMap keyframes;
   builder.getCurrentlyBuiltMap(keyframes);
   out.keyframes = keyframes.size();

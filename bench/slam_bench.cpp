@@ -71,7 +71,7 @@ int main(int argc, char** argv) {
     std::string method;
     lidar::IcpSlamResult map;
     double seconds;
-    std::unique_ptr<tracking::ParticleFilterTracker> lidar;
+    std::unique_ptr<tracking::ParticleFilterTracker> lidar, lidar_carmen;
   };
   std::vector<Built> built;
   for (const auto& m : methods) {
@@ -83,19 +83,27 @@ int main(int argc, char** argv) {
     if (!png.empty()) io::save_map_image(png + m + ".png", *map.grid, false);
     std::printf("%s: %zu keyframes, %zu loop closures, %zu candidates refused, %.1f s\n", m.c_str(), map.keyframes,
                 map.loop_closures, map.loop_rejected, secs);
-    built.push_back({m, std::move(map), secs, nullptr});
+    built.push_back({m, std::move(map), secs, nullptr, nullptr});
   }
   if (built.empty() && extra.empty()) return std::printf("nothing to score\n"), 1;
   tracking::OdometryTracker odo(built.empty() ? io::read_tum(extra.front().second).poses().front().pose
                                               : built.front().map.path.poses().front().pose);
   tracking::FilterOptions fo;
-  for (auto& b : built)
-    b.lidar = std::make_unique<tracking::ParticleFilterTracker>("lidar", b.map.grid, fo, b.map.path.poses().front().pose);
+  // The motion noise relock import --carmen writes into the actions (its
+  // [motion_model] defaults): this robot's odometry is off by tens of
+  // degrees in fast turns, far more than the filter's defaults allow.
+  tracking::FilterOptions fo_carmen = fo;
+  fo_carmen.motion_a1 = 0.10, fo_carmen.motion_a2 = 0.002, fo_carmen.motion_a3 = 5.0, fo_carmen.motion_a4 = 0.1;
+  for (auto& b : built) {
+    const auto start = b.map.path.poses().front().pose;
+    b.lidar = std::make_unique<tracking::ParticleFilterTracker>("lidar", b.map.grid, fo, start);
+    b.lidar_carmen = std::make_unique<tracking::ParticleFilterTracker>("lidar", b.map.grid, fo_carmen, start);
+  }
   io::RawlogReader reader(rawlog);
   io::RawlogEvent ev;
   while (reader.next(ev)) {
     odo.process(ev);
-    for (auto& b : built) b.lidar->process(ev);
+    for (auto& b : built) b.lidar->process(ev), b.lidar_carmen->process(ev);
   }
   const double duration = rec.scans.back().t - rec.scans.front().t;
   std::printf("== MIT CSAIL (%zu scans, %.0f s, %zu relations), relations metric: mean (std)\n", rec.scans.size(), duration,
@@ -113,6 +121,8 @@ int main(int argc, char** argv) {
   for (const auto& b : built) {
     row(("relock map --method " + b.method).c_str(), b.map.path, b.seconds);
     row(("  lidar PF on the " + b.method + " map").c_str(), b.lidar->trajectory(), b.lidar->report().seconds);
+    row(("  lidar PF, CARMEN noise, " + b.method + " map").c_str(), b.lidar_carmen->trajectory(),
+        b.lidar_carmen->report().seconds);
   }
   for (const auto& [name, file] : extra) row(name.c_str(), io::read_tum(file), 0.0);
   for (const auto& b : built)

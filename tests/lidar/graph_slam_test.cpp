@@ -150,6 +150,21 @@ TEST(GraphSlam, ClosesASimulatedLoopWithDriftingOdometry) {
   ASSERT_EQ(closed.path.size(), sim.scans);  // one pose per scan
 }
 
+// MRPT's RBPF in-process on the same loop, with relock's motion noise: it
+// follows the loop and ends nearer the truth than the graph front end
+// without closures does (0.21 m; measured 0.11 m), one pose per scan.
+TEST(RbpfSlam, FollowsTheSimulatedLoop) {
+  const auto sim = sim::simulate(loop_scenario(), test::temp_dir("rbpf_loop"));
+  MapOptions o;
+  o.method = "rbpf";
+  const auto result = build_map(sim.rawlog, o);
+  const PathErrors e = path_errors(io::read_tum(sim.ground_truth), result.path);
+  std::printf("rbpf position error, worst / at the end: %.3f / %.3f m\n", e.worst, e.last);
+  EXPECT_LT(e.last, 0.2);
+  EXPECT_EQ(result.path.size(), sim.scans);
+  ASSERT_TRUE(result.grid);
+}
+
 TEST(MapOptions, LoadSaveRoundTripAndBadKeys) {
   const std::string dir = test::temp_dir("map_options");
   MapOptions o;

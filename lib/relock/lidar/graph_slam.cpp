@@ -353,12 +353,17 @@ IcpSlamResult build_map_graph_slam(const std::string& rawlog, const MapOptions& 
         return std::hypot(kf[a].pose.x - current.x, kf[a].pose.y - current.y) <
                std::hypot(kf[b].pose.x - current.x, kf[b].pose.y - current.y);
       });
+      // At most two tries per keyframe (the cost of a search), on two
+      // different passes of the old path: the nearest keyframe of each
+      // stretch (5 m apart along the path) stands for its neighbours, whose
+      // points its submap holds anyway.
+      constexpr std::size_t kMaxTries = 2;
+      constexpr double kStretch = 5.0;
       std::vector<std::size_t> tried;
       bool accepted = false;
       for (const std::size_t j : candidates) {
-        if (tried.size() == 2 || accepted) break;
-        // One try per stretch of the old path.
-        if (std::any_of(tried.begin(), tried.end(), [&](std::size_t t) { return std::abs(kf[t].path - kf[j].path) < 5.0; }))
+        if (tried.size() == kMaxTries || accepted) break;
+        if (std::any_of(tried.begin(), tried.end(), [&](std::size_t t) { return std::abs(kf[t].path - kf[j].path) < kStretch; }))
           continue;
         tried.push_back(j);
         Points2D reference;

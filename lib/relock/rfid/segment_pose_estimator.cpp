@@ -243,6 +243,9 @@ SegmentEstimate SegmentPoseEstimator::fit_segment() {
   const core::Pose2D prediction = at(newest()).world;
   est.pose = prediction;
   est.covariance = cov_;
+  est.has_prediction = true;
+  est.prediction = prediction;
+  est.prediction_covariance = cov_;
   const std::size_t first = window_start(segment_start_, wo_.length_m);
   const auto finish = [&](SegmentEstimate& e) -> SegmentEstimate& {
     e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -72,6 +72,12 @@ struct SegmentEstimate {
   std::size_t n_reads = 0, n_tags = 0;
   double margin = 0.0;             // global fixes: over the runner-up
   double seconds = 0.0;            // fit time
+  // Segments only: the estimator's own prediction the fit started from (its
+  // last estimate carried by the odometry), so that a consumer can take what
+  // this segment adds to it rather than the whole, chained posterior.
+  bool has_prediction = false;
+  core::Pose2D prediction;
+  Eigen::Matrix3d prediction_covariance = Eigen::Matrix3d::Identity();
 
   core::PoseMeasurement measurement() const { return {t, pose, covariance}; }
 };

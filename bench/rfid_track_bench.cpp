@@ -5,7 +5,7 @@
 //   relock_rfid_track_bench SCENARIO.ini [--seeds N] [--set Section.key=value ...]
 //                           [--known-start] [--with-lidar] [--isar] [--run Section.key=value ...] [--trace]
 // --set changes the scenario (simulation), --run the tracker's options
-// ([segment], [window], [global_start], [fusion], [isar]). --with-lidar also runs
+// ([segment], [window], [global_start], [fusion], [isar], [filter]). --with-lidar also runs
 // the lidar-only and the fused particle filters on the scenario's map.
 // --isar also runs the ISAR-SAR tracker (from the true start with
 // --known-start, else from the segment estimator's global start) and
@@ -85,21 +85,26 @@ int run(int argc, char** argv) {
   }
   tracking::RfidTrackingOptions o;
   tracking::FusionOptions fusion;
+  tracking::FilterOptions filter;
   rfid::IsarOptions isar_options;
   {
     const std::string ini = (fs::temp_directory_path() / ("relock_rfid_bench_run_" + std::to_string(::getpid()) + ".ini")).string();
     std::FILE* f = std::fopen(ini.c_str(), "w");
     std::fclose(f);
     std::vector<core::IniSection> sec{core::IniSection("segment"), core::IniSection("window"), core::IniSection("global_start"),
-                                      core::IniSection("fusion"), core::IniSection("isar")};
+                                      core::IniSection("fusion"), core::IniSection("isar"),
+                                      core::IniSection("filter")};
     o.segment.bind(sec[0]);
     o.window.bind(sec[1]);
     o.global.bind(sec[2]);
     fusion.bind(sec[3]);
     isar_options.bind(sec[4]);
+    filter.bind(sec[5]);
     core::load_ini_file(ini, runs, sec);
     fs::remove(ini);
     isar_options.validate("--run");
+    filter.validate("--run");
+    fusion.validate("--run");
   }
   std::printf("scenario %s, %u seeds, %s start\n", scenario_path.c_str(), seeds, known_start ? "known" : "global");
   std::printf("%5s %9s %9s %9s %9s %9s %8s %8s %9s %7s %7s\n", "seed", "odo_m", "rfid_m", "rfid_yaw", "err_at_1m", "fix_at_m",
@@ -130,8 +135,8 @@ int run(int argc, char** argv) {
     std::vector<core::RfidRead> reads;
     if (with_lidar) {
       const auto grid = io::load_occupancy_grid(out.gridmap).grid;
-      lidar = std::make_unique<tracking::ParticleFilterTracker>("lidar", grid, tracking::FilterOptions{}, start);
-      fused = std::make_unique<tracking::ParticleFilterTracker>("fused", grid, tracking::FilterOptions{}, start,
+      lidar = std::make_unique<tracking::ParticleFilterTracker>("lidar", grid, filter, start);
+      fused = std::make_unique<tracking::ParticleFilterTracker>("fused", grid, filter, start,
                                                                 tracking::RfidFusion{tags, mounts, o, fusion});
     }
     io::RawlogReader r(out.rawlog);

@@ -28,6 +28,7 @@ add_executable(relock_tests
   tracking/rfid_tracker_test.cpp
   tracking/isar_tracker_test.cpp
   tracking/fused_tracker_test.cpp
+  tracking/sensor_model_test.cpp
   app/cli_test.cpp
 )
 target_include_directories(relock_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -10,10 +10,17 @@ void FusionOptions::bind(core::IniSection& s) {
       .add("min_std_xy", min_std_xy, "m, floor of a segment pose's position std")
       .add_degrees("min_std_yaw_deg", min_std_yaw, "floor of a segment pose's heading std")
       .add("covariance_scale", covariance_scale, "segment covariances are multiplied by this")
+      .add("segment_information", segment_information,
+           "increment: each segment weighs with what it adds to the estimator's prediction; posterior: with its "
+           "whole pose")
+      .add("unmeasured_std_xy", unmeasured_std_xy, "m, an increment's std in a direction the segment did not measure")
+      .add_degrees("unmeasured_std_yaw_deg", unmeasured_std_yaw, "an increment's heading std where it measured none")
       .add("anchor_on_filter", anchor_on_filter, "the RFID window is taken from the filter while they agree")
       .add("anchor_max_spread", anchor_max_spread, "m; a wider particle cloud does not anchor the RFID window")
       .add("inject_after", inject_after, "consecutive rejected segment poses after which particles go there")
       .add("inject_fraction", inject_fraction, "share of the particles then replaced")
+      .add("inject_shape", inject_shape,
+           "cloud: injected particles are the filter's cloud moved onto the RFID pose; gaussian: drawn around it")
       .add("inject_max_std_m", inject_max_std, "only RFID poses this sharp (position std, m) count towards injecting")
       .add("max_wait_s", max_wait_s, "a segment pose waits at most this for a scan, then the filter predicts alone")
       .add("suspect_ratio", suspect_ratio,
@@ -35,6 +42,12 @@ void FusionOptions::validate(const std::string& source) const {
   positive("inject_max_std_m", inject_max_std);
   positive("seed_std_xy", seed_std_xy);
   positive("seed_std_yaw_deg", seed_std_yaw);
+  positive("unmeasured_std_xy", unmeasured_std_xy);
+  positive("unmeasured_std_yaw_deg", unmeasured_std_yaw);
+  if (inject_shape != "cloud" && inject_shape != "gaussian")
+    throw Error(source + ": [fusion] inject_shape must be cloud or gaussian, not '" + inject_shape + "'");
+  if (segment_information != "increment" && segment_information != "posterior")
+    throw Error(source + ": [fusion] segment_information must be increment or posterior, not '" + segment_information + "'");
   if (!(outlier_weight > 0 && outlier_weight < 1)) throw Error(source + ": [fusion] outlier_weight must be in (0, 1)");
   if (!(inject_fraction > 0 && inject_fraction <= 1)) throw Error(source + ": [fusion] inject_fraction must be in (0, 1]");
   if (!(suspect_ratio >= 0 && suspect_ratio < 1)) throw Error(source + ": [fusion] suspect_ratio must be in [0, 1)");

@@ -14,10 +14,23 @@ struct FusionOptions {
   double min_std_xy = 0.03;        // m, floor of a segment pose's std
   double min_std_yaw = 1.5 * M_PI / 180;
   double covariance_scale = 2.0;   // segment covariances are multiplied by this (they are optimistic; docs/BENCHMARKS.md)
+  // What weighs the particles: "increment", what each segment adds to the
+  // estimator's own prediction (successive segment poses share their window
+  // and chain: their whole posteriors are not independent), or "posterior",
+  // each segment's whole pose (the default: the increment helps lab_desks
+  // but hurts warehouse_blind; docs/BENCHMARKS.md "Correlated segment poses").
+  std::string segment_information = "posterior";
+  double unmeasured_std_xy = 1.0;  // m: an increment's std where the segment added nothing
+  double unmeasured_std_yaw = 30.0 * M_PI / 180;
   bool anchor_on_filter = false;   // the estimator takes its window from the filter while the two agree (the published loop; docs/BENCHMARKS.md)
   double anchor_max_spread = 0.1;  // m; a wider particle cloud does not anchor it
   unsigned inject_after = 2;       // consecutive sharp segment poses beyond the gate: particles injected there
   double inject_fraction = 0.5;    // share of the particles replaced
+  // Particles injected where the tags disagree: "cloud", the filter's cloud
+  // moved rigidly onto the tags' pose and spread by its covariance; "gaussian",
+  // the tags' pose with four times its covariance (the default; cloud measured
+  // only together with the increment).
+  std::string inject_shape = "gaussian";
   double inject_max_std = 0.05;    // m; only RFID poses this sharp (position std) count towards injecting
   double max_wait_s = 0.5;         // a segment pose waits at most this for a scan, then the filter predicts alone
   double suspect_ratio = 0.5;      // 3 scans in a row fitting worse than this share of the recent average: the estimator checks its track (0: never)

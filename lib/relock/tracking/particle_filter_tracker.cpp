@@ -56,6 +56,7 @@ struct ParticleFilterTracker::Impl {
     core::PoseMeasurement m;
     core::Pose2D odometry;  // the odometry pose at the measurement's time
     bool relocalization;    // a global fix of a lost estimator, not a segment
+    std::optional<core::PoseMeasurement> increment;  // what the segment adds to the estimator's prediction
   };
   std::unique_ptr<rfid::SegmentPoseEstimator> rfid;
   RfidFusion fusion;
@@ -174,10 +175,26 @@ struct ParticleFilterTracker::Impl {
     });
   }
 
-  // Particles where the tags say the robot is, drawn from the RFID pose's
-  // (widened) Gaussian.
-  void inject_around(const core::Pose2D& z, const Eigen::Matrix3d& cov, double fraction) {
-    const Eigen::Matrix3d L = (4.0 * cov).llt().matrixL();
+  // Particles where the tags say the robot is. `keep_shape` false: drawn
+  // from the RFID pose's (widened) Gaussian, for a lidar fit that collapsed
+  // (the cloud's shape means nothing then). True, for tags that disagree
+  // with a filter whose scans still fit (a slip along a corridor, a wrong
+  // aisle, a kidnap found by the tags): the filter's own cloud moved
+  // rigidly so that its mean lands on the tags' pose, spread by that pose's
+  // covariance. It keeps the shape the scans gave it (across a corridor,
+  // the heading), so that the next scan does not kill the new particles for
+  // the lateral or heading error the tags' wider Gaussian gives most of
+  // them; before, those died at the next scan, the next RFID pose was again
+  // beyond the gate, and the filter stayed with the slipping odometry.
+  void inject_around(const core::Pose2D& z, const Eigen::Matrix3d& cov, double fraction, bool keep_shape) {
+    const core::Pose2D m = mean();
+    const std::vector<core::Pose2D> cloud = particles();
+    std::vector<double> w;
+    for (const auto& p : pdf.m_particles) w.push_back(p.log_w);
+    const double top = *std::max_element(w.begin(), w.end());
+    for (double& x : w) x = std::exp(x - top);
+    std::discrete_distribution<std::size_t> pick(w.begin(), w.end());
+    const Eigen::Matrix3d L = ((keep_shape ? 1.0 : 4.0) * cov).llt().matrixL();
     std::normal_distribution<double> n01(0.0, 1.0);
     // The tags are evidence, not a chance: the injected particles hold
     // `fraction` of the weight, so the next measurements decide between
@@ -185,8 +202,9 @@ struct ParticleFilterTracker::Impl {
     replace_least_likely(
         fraction,
         [&] {
+          const core::Pose2D q = keep_shape ? compose(z, relative(cloud[pick(rng)], m)) : z;
           const Eigen::Vector3d d = L * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
-          return core::Pose2D{z.x + d.x(), z.y + d.y(), core::wrap_to_pi(z.yaw + d.z())};
+          return core::Pose2D{q.x + d.x(), q.y + d.y(), core::wrap_to_pi(q.yaw + d.z())};
         },
         fraction);
     ++fc.injected;
@@ -281,7 +299,7 @@ struct ParticleFilterTracker::Impl {
       if (goodness < o.icp_min_goodness && frac > 0.5) {
         // Lost: with RFID, where the tags say; else anywhere free.
         if (rfid && rfid->localized())
-          inject_around(rfid->pose(), rfid->covariance() + floor_covariance(), std::min(frac, 0.5));
+          inject_around(rfid->pose(), rfid->covariance() + floor_covariance(), std::min(frac, 0.5), false);
         else
           inject(std::min(frac, 0.5));
         ++report.relocalizations;
@@ -340,7 +358,13 @@ struct ParticleFilterTracker::Impl {
       fc.seeded_from_rfid = true;
       return;
     }
-    pending.push_back({e.measurement(), odometry, e.global});
+    std::optional<core::PoseMeasurement> increment;
+    if (fusion.fusion.segment_information == "increment" && e.has_prediction) {
+      const auto& f = fusion.fusion;
+      increment = information_increment(e.measurement(), e.prediction, e.prediction_covariance, f.unmeasured_std_xy,
+                                        f.unmeasured_std_yaw);
+    }
+    pending.push_back({e.measurement(), odometry, e.global, increment});
     // A filter that never updates (no valid scan yet) must not hoard them.
     if (pending.size() > 64) pending.erase(pending.begin());
   }
@@ -357,7 +381,8 @@ struct ParticleFilterTracker::Impl {
       const double ds = std::hypot(shift.x, shift.y);
       const auto& so = fusion.rfid.segment;
       const double vxy = so.odometry_std_xy * so.odometry_std_xy * ds, vyaw = so.odometry_std_yaw * so.odometry_std_yaw * ds;
-      z.covariance = p.m.covariance * f.covariance_scale + floor_covariance() + diagonal(vxy, vxy, vyaw);
+      const Eigen::Matrix3d carried = floor_covariance() + diagonal(vxy, vxy, vyaw);
+      z.covariance = p.m.covariance * f.covariance_scale + carried;
       const core::Pose2D m = mean();
       const Eigen::Vector3d d(m.x - z.pose.x, m.y - z.pose.y, core::wrap_to_pi(m.yaw - z.pose.yaw));
       const double d2 = d.dot((covariance() + z.covariance).ldlt().solve(d));
@@ -376,7 +401,7 @@ struct ParticleFilterTracker::Impl {
         // streak of contradicting segments and a search with a margin over
         // every other place: it injects at once.
         if (++disagreements >= f.inject_after || p.relocalization) {
-          inject_around(z.pose, z.covariance, f.inject_fraction);
+          inject_around(z.pose, z.covariance, f.inject_fraction, f.inject_shape == "cloud");
           disagreements = 0;
         }
         continue;
@@ -386,7 +411,14 @@ struct ParticleFilterTracker::Impl {
       if (d2 > 7.81) ++fc.down_weighted;  // beyond the 95 % ellipse (3 dof)
       std::vector<double> log_w(pdf.m_particles.size());
       for (std::size_t i = 0; i < log_w.size(); ++i) log_w[i] = pdf.m_particles[i].log_w;
-      RobustPoseMeasurementModel("rfid", z, f.gate_chi2, f.outlier_weight).weigh(particles(), log_w);
+      // The gate asks whether the two tracks agree (the estimator's whole
+      // pose); the weight takes only what this segment adds (increment).
+      core::PoseMeasurement w = z;
+      if (p.increment) {
+        w.pose = compose(p.increment->pose, shift);
+        w.covariance = p.increment->covariance * f.covariance_scale + carried;
+      }
+      RobustPoseMeasurementModel("rfid", w, f.gate_chi2, f.outlier_weight).weigh(particles(), log_w);
       for (std::size_t i = 0; i < log_w.size(); ++i) pdf.m_particles[i].log_w = log_w[i];
       pdf.normalizeWeights();
       ++fc.used;

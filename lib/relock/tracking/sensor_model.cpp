@@ -37,4 +37,41 @@ void RobustPoseMeasurementModel::weigh(const std::vector<core::Pose2D>& particle
   }
 }
 
+PoseMeasurement information_increment(const PoseMeasurement& posterior, const core::Pose2D& prior_pose,
+                                      const Eigen::Matrix3d& prior_covariance, double unmeasured_std_xy,
+                                      double unmeasured_std_yaw) {
+  // In coordinates about the posterior (heading wrapped): the posterior's
+  // information vector is 0 there, so I_inc z = -P_prior^-1 (prior - posterior).
+  const Eigen::Matrix3d prior_information = prior_covariance.inverse();
+  const Eigen::Matrix3d posterior_information = posterior.covariance.inverse();
+  Eigen::Matrix3d gained = posterior_information - prior_information;
+  gained = 0.5 * (gained + gained.transpose());
+  const Eigen::Vector3d from_posterior(prior_pose.x - posterior.pose.x, prior_pose.y - posterior.pose.y,
+                                       core::wrap_to_pi(prior_pose.yaw - posterior.pose.yaw));
+  const Eigen::Vector3d info_vector = -prior_information * from_posterior;
+  // Scale the axes so that one threshold fits metres and radians.
+  const Eigen::Vector3d unit(unmeasured_std_xy, unmeasured_std_xy, unmeasured_std_yaw);
+  const Eigen::Matrix3d scaled = unit.asDiagonal() * gained * unit.asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scaled);
+  Eigen::Vector3d z_scaled = Eigen::Vector3d::Zero(), variance_scaled;
+  const Eigen::Vector3d v_scaled = unit.asDiagonal() * info_vector;
+  for (int k = 0; k < 3; ++k) {
+    const double lambda = eig.eigenvalues()(k);
+    const Eigen::Vector3d u = eig.eigenvectors().col(k);
+    if (lambda > 1.0) {  // sharper than the unmeasured std along this direction
+      z_scaled += u * (u.dot(v_scaled) / lambda);
+      variance_scaled(k) = 1.0 / lambda;
+    } else {
+      variance_scaled(k) = 1.0;
+    }
+  }
+  PoseMeasurement out;
+  out.t = posterior.t;
+  const Eigen::Vector3d z = unit.asDiagonal() * z_scaled;
+  out.pose = {posterior.pose.x + z.x(), posterior.pose.y + z.y(), core::wrap_to_pi(posterior.pose.yaw + z.z())};
+  out.covariance =
+      unit.asDiagonal() * (eig.eigenvectors() * variance_scaled.asDiagonal() * eig.eigenvectors().transpose()) * unit.asDiagonal();
+  return out;
+}
+
 }  // namespace relock::tracking

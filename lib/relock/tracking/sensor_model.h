@@ -54,4 +54,17 @@ class RobustPoseMeasurementModel : public SensorModel {
   double log_inlier_, log_floor_;
 };
 
+/// What one estimate of a recursive estimator adds to its own prediction:
+/// the equivalent measurement whose Gaussian update of `prior` gives
+/// `posterior` (information P_post^-1 - P_prior^-1, the information vector
+/// alike; Drummond's tracklet). Successive RFID segment poses share their
+/// window and their chain, so fusing each whole posterior counts the same
+/// phases many times over; their increments are independent. Directions
+/// where the estimate gained no information (P_post not sharper than the
+/// prior, a window refit) get the variances `unmeasured_std_*` around the
+/// posterior: measured nothing there, the pull is negligible.
+PoseMeasurement information_increment(const PoseMeasurement& posterior, const core::Pose2D& prior_pose,
+                                      const Eigen::Matrix3d& prior_covariance, double unmeasured_std_xy,
+                                      double unmeasured_std_yaw);
+
 }  // namespace relock::tracking

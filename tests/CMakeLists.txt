@@ -29,6 +29,8 @@ add_executable(relock_tests
   tracking/isar_tracker_test.cpp
   tracking/fused_tracker_test.cpp
   app/cli_test.cpp
+  fuzz/fuzz_inputs.cpp
+  fuzz/regressions_test.cpp
 )
 target_include_directories(relock_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(relock_tests PRIVATE relock::relock GTest::gtest_main ${OpenCV_LIBS})
@@ -40,5 +42,14 @@ target_compile_definitions(relock_tests PRIVATE
 if(RELOCK_BUILD_APPS)
   add_dependencies(relock_tests relock_app)
   target_compile_definitions(relock_tests PRIVATE RELOCK_APP="$<TARGET_FILE:relock_app>")
+endif()
+if(RELOCK_SANITIZE)
+  # MRPT's rawlog-edit is not instrumented; the instrumented plugin it loads
+  # needs the sanitizer runtimes loaded first (test::rawlog_edit()).
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE asan_runtime
+                  OUTPUT_STRIP_TRAILING_WHITESPACE)
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libubsan.so OUTPUT_VARIABLE ubsan_runtime
+                  OUTPUT_STRIP_TRAILING_WHITESPACE)
+  target_compile_definitions(relock_tests PRIVATE RELOCK_SANITIZER_PRELOAD="${asan_runtime}:${ubsan_runtime}")
 endif()
 gtest_discover_tests(relock_tests DISCOVERY_TIMEOUT 60)

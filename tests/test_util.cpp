@@ -49,6 +49,14 @@ int run(const std::string& command, std::string& output) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+std::string rawlog_edit() {
+#ifdef RELOCK_SANITIZER_PRELOAD
+  return "env LD_PRELOAD='" RELOCK_SANITIZER_PRELOAD "' rawlog-edit";
+#else
+  return "rawlog-edit";
+#endif
+}
+
 bool exists(const std::string& path) { return fs::exists(path); }
 
 }  // namespace relock::test

@@ -93,7 +93,7 @@ TEST(Cli, EveryBundledRawlogReadsWithRelockAndWithRawlogEditAndThePlugin) {
     const auto entries = out.find(" entries");
     ASSERT_NE(entries, std::string::npos) << out;
     const std::string count = out.substr(out.rfind(' ', entries - 1) + 1, entries - out.rfind(' ', entries - 1) - 1);
-    ASSERT_EQ(relock::test::run("rawlog-edit -p " RELOCK_MRPT_PLUGIN " --info -i " + e.path().string(), out), 0) << out;
+    ASSERT_EQ(relock::test::run(relock::test::rawlog_edit() + " -p " RELOCK_MRPT_PLUGIN " --info -i " + e.path().string(), out), 0) << out;
     EXPECT_NE(out.find("Overall number of objects         : " + count + "\n"), std::string::npos)
         << "relock counted " << count << "; rawlog-edit: " << out;
     ++n;

@@ -268,7 +268,7 @@ struct EditInfo {
 
 EditInfo rawlog_edit_info(const std::string& path, const std::string& plugin = "") {
   std::string out;
-  const std::string cmd = "rawlog-edit " + (plugin.empty() ? "" : "-p '" + plugin + "' ") + "--info -i '" + path + "'";
+  const std::string cmd = test::rawlog_edit() + " " + (plugin.empty() ? "" : "-p '" + plugin + "' ") + "--info -i '" + path + "'";
   EXPECT_EQ(test::run(cmd, out), 0) << out;
   EditInfo info;
   std::smatch m;

@@ -1,4 +1,5 @@
 #include "relock/core/ini_section.h"
+#include "relock/core/ini_file.h"
 
 #include <mrpt/config/CConfigFileMemory.h>
 
@@ -193,13 +194,23 @@ void require_known_sections(const mrpt::config::CConfigFileBase& cfg,
   }
 }
 
-void load_ini_file(const std::string& path, const std::vector<std::string>& overrides,
-                   const std::vector<IniSection>& sections) {
+std::unique_ptr<mrpt::config::CConfigFileBase> read_ini_file(const std::string& path) {
   require_readable_file(path);
   std::ifstream in(path);
   std::stringstream text;
   text << in.rdbuf();
-  mrpt::config::CConfigFileMemory cfg(text.str());
+  try {
+    return std::make_unique<mrpt::config::CConfigFileMemory>(text.str());
+  } catch (const std::exception& e) {
+    // MRPT's parser throws its own exceptions (an unclosed `$env{`, say).
+    throw Error(path + ": not a valid .ini file (" + concise_message(e) + ")");
+  }
+}
+
+void load_ini_file(const std::string& path, const std::vector<std::string>& overrides,
+                   const std::vector<IniSection>& sections) {
+  const auto file = read_ini_file(path);
+  auto& cfg = *file;
   for (const auto& ov : overrides) {
     const auto dot = ov.find('.'), eq = ov.find('=');
     if (dot == std::string::npos || eq == std::string::npos || dot == 0 || dot > eq)

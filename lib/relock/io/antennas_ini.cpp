@@ -1,11 +1,12 @@
 #include "relock/io/antennas_ini.h"
 
-#include <mrpt/config/CConfigFile.h>
+#include <mrpt/config/CConfigFileBase.h>
 
 #include <algorithm>
 
 #include "relock/core/error.h"
 #include "relock/core/ini_section.h"
+#include "relock/core/ini_file.h"
 #include "relock/io/csv.h"
 
 namespace relock::io {
@@ -29,8 +30,8 @@ void validate(const core::AntennaMount& a, const std::string& where) {
 }  // namespace
 
 core::AntennaMounts read_antennas_ini(const std::string& path) {
-  require_readable_file(path);
-  mrpt::config::CConfigFile cfg(path);
+  const auto file = core::read_ini_file(path);
+  const auto& cfg = *file;
   std::vector<std::string> sections;
   cfg.getAllSections(sections);
   core::AntennaMounts out;

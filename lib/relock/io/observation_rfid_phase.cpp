@@ -23,14 +23,48 @@ void CObservationRFIDPhase::serializeTo(mrpt::serialization::CArchive& out) cons
   for (const auto& a : antennas) out << a.port << a.pose_on_robot << a.beam_width;
 }
 
+namespace {
+
+// The longest sensor label or EPC taken from a file: an EPC is at most 496
+// bits (124 hex digits). A longer length is a corrupt count, refused before
+// it is allocated.
+constexpr uint32_t kMaxTextBytes = 4096;
+
+// MRPT's string format (a uint32 length, then the bytes), its length checked.
+std::string read_text(mrpt::serialization::CArchive& in, const char* what) {
+  const auto n = in.ReadAs<uint32_t>();
+  if (n > kMaxTextBytes)
+    THROW_EXCEPTION_FMT("CObservationRFIDPhase: %s of %u bytes (corrupt length)", what, static_cast<unsigned>(n));
+  std::string s(n, '\0');
+  if (n) in.ReadBuffer(s.data(), n);
+  return s;
+}
+
+}  // namespace
+
 void CObservationRFIDPhase::serializeFrom(mrpt::serialization::CArchive& in, uint8_t version) {
   switch (version) {
     case 0: {
-      in >> timestamp >> sensorLabel >> sensorPoseOnRobot;
-      reads.resize(in.ReadAs<uint32_t>());
-      for (auto& r : reads) in >> r.timestamp >> r.epc >> r.antenna_port >> r.phase >> r.rssi >> r.freq;
-      antennas.resize(in.ReadAs<uint32_t>());
-      for (auto& a : antennas) in >> a.port >> a.pose_on_robot >> a.beam_width;
+      // The counts come from the file: elements are read one by one, never
+      // allocated up front, so that a corrupt count ends at the end of the
+      // stream (an error), not in an allocation of what it claims.
+      in >> timestamp;
+      sensorLabel = read_text(in, "sensor label");
+      in >> sensorPoseOnRobot;
+      reads.clear();
+      for (uint32_t i = 0, n = in.ReadAs<uint32_t>(); i < n; ++i) {
+        Read r;
+        in >> r.timestamp;
+        r.epc = read_text(in, "EPC");
+        in >> r.antenna_port >> r.phase >> r.rssi >> r.freq;
+        reads.push_back(std::move(r));
+      }
+      antennas.clear();
+      for (uint32_t i = 0, n = in.ReadAs<uint32_t>(); i < n; ++i) {
+        Antenna a;
+        in >> a.port >> a.pose_on_robot >> a.beam_width;
+        antennas.push_back(a);
+      }
     } break;
     default:
       MRPT_THROW_UNKNOWN_SERIALIZATION_VERSION(version);

@@ -1,6 +1,6 @@
 #include "relock/io/scans_csv.h"
 
-#include <mrpt/config/CConfigFile.h>
+#include <mrpt/config/CConfigFileBase.h>
 
 #include <cmath>
 #include <iomanip>
@@ -8,6 +8,7 @@
 
 #include "relock/core/error.h"
 #include "relock/core/ini_section.h"
+#include "relock/core/ini_file.h"
 #include "relock/io/csv.h"
 
 namespace relock::io {
@@ -67,8 +68,8 @@ core::IniSection bind_lidar(LidarMount& m) {
 }  // namespace
 
 LidarMount read_lidar_ini(const std::string& path) {
-  require_readable_file(path);
-  mrpt::config::CConfigFile cfg(path);
+  const auto file = core::read_ini_file(path);
+  const auto& cfg = *file;
   core::require_known_sections(cfg, {"lidar"}, path);
   LidarMount m;
   bind_lidar(m).load(cfg, path);

@@ -1,4 +1,5 @@
 #include "relock/core/ini_section.h"
+#include "relock/core/ini_file.h"
 
 #include <mrpt/config/CConfigFileMemory.h>
 
@@ -193,19 +194,41 @@ void require_known_sections(const mrpt::config::CConfigFileBase& cfg,
   }
 }
 
-void load_ini_file(const std::string& path, const std::vector<std::string>& overrides,
-                   const std::vector<IniSection>& sections) {
+namespace {
+
+std::unique_ptr<mrpt::config::CConfigFileBase> parse_ini_text(const std::string& text, const std::string& source) {
+  try {
+    return std::make_unique<mrpt::config::CConfigFileMemory>(text);
+  } catch (const std::exception& e) {
+    // MRPT's parser throws its own exceptions (an unclosed `$env{`, say).
+    throw Error(source + ": not a valid .ini file (" + concise_message(e) + ")");
+  }
+}
+
+std::string read_text(const std::string& path) {
   require_readable_file(path);
   std::ifstream in(path);
   std::stringstream text;
   text << in.rdbuf();
-  load_ini_text(text.str(), path, overrides, sections);
+  return text.str();
+}
+
+}  // namespace
+
+std::unique_ptr<mrpt::config::CConfigFileBase> read_ini_file(const std::string& path) {
+  return parse_ini_text(read_text(path), path);
+}
+
+void load_ini_file(const std::string& path, const std::vector<std::string>& overrides,
+                   const std::vector<IniSection>& sections) {
+  load_ini_text(read_text(path), path, overrides, sections);
 }
 
 void load_ini_text(const std::string& text, const std::string& source, const std::vector<std::string>& overrides,
                    const std::vector<IniSection>& sections) {
   const std::string& path = source;
-  mrpt::config::CConfigFileMemory cfg(text);
+  const auto file = parse_ini_text(text, source);
+  auto& cfg = *file;
   for (const auto& ov : overrides) {
     const auto dot = ov.find('.'), eq = ov.find('=');
     if (dot == std::string::npos || eq == std::string::npos || dot == 0 || dot > eq)

@@ -22,7 +22,7 @@ const std::map<std::string, Command>& commands() {
       {"export", {relock::app::export_command, "write a rawlog's odometry, scans and RFID reads as CSV files"}},
       {"import", {relock::app::import_command, "build a rawlog from CSV files (odometry, RFID reads, scans) or a CARMEN log"}},
       {"info", {relock::app::info_command, "summarize a rawlog (classes, sensors, rates, RFID, ground truth)"}},
-      {"map", {relock::app::map_command, "build an occupancy grid from a mapping run (ICP-SLAM)"}},
+      {"map", {relock::app::map_command, "build an occupancy grid from a mapping run (graph SLAM with loop closure, RBPF or ICP-SLAM)"}},
       {"run", {relock::app::run_command, "track a recording (odometry, lidar, RFID, ISAR-SAR, fused), localize and correct tags, score, report"}},
       {"tags", {relock::app::tags_command, "localize RFID tags from phase reads and a trajectory (relock, holographic, fingerprint)"}},
       {"simulate", {relock::app::simulate_command, "simulate a run (odometry, lidar, RFID phase) with ground truth"}},

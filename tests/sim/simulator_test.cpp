@@ -62,6 +62,14 @@ TEST(Simulator, SameSeedGivesByteIdenticalFilesAnotherSeedOtherNoise) {
   EXPECT_EQ(slurp(a + "/room.tags.csv"), slurp(c + "/room.tags.csv"));  // the world is no random draw
 }
 
+// A scenario made in code is checked as one read from a file: no antenna is
+// an error, not a division by zero.
+TEST(Simulator, AScenarioMadeInCodeIsValidatedToo) {
+  Scenario s = small_room();
+  s.rfid.antennas.clear();
+  EXPECT_THROW(simulate(s, test::temp_dir("sim_no_antenna")), Error);
+}
+
 TEST(Simulator, NoiselessOdometryIntegratesToTheGroundTruth) {
   for (const char* type : {"straight", "aller_retour", "pi", "circle", "slalom"}) {
     Scenario s = small_room();

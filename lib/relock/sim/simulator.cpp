@@ -494,6 +494,7 @@ SimulationOutput simulate(const Scenario& s, const std::string& out_dir,
     if (log) log(m);
   };
   const std::string src = "scenario " + s.scenario.name;
+  s.validate(src);  // a scenario built in code has not been through the loader's check
   auto grid = build_world(s.world);
   const core::TagMap tags = build_tags(s.tags);
   check_tags_in_world(tags, *grid, src);

@@ -47,6 +47,7 @@ add_library(relock STATIC
   relock/rfid/holographic.cpp
   relock/rfid/isar_sar.cpp
   relock/rfid/phase_relock.cpp
+  relock/rfid/multipath.cpp
   relock/rfid/pose_fit.cpp
   relock/rfid/reference_tags.cpp
   relock/rfid/segment_pose_estimator.cpp

@@ -14,6 +14,7 @@ add_executable(relock_tests
   pipeline/run_test.cpp
   sim/simulator_test.cpp
   rfid/phase_relock_test.cpp
+  rfid/multipath_test.cpp
   rfid/pose_fit_test.cpp
   rfid/corridor_bench_test.cpp
   rfid/tag_localization_test.cpp

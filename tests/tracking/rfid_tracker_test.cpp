@@ -100,6 +100,28 @@ TEST(RfidTracker, LabDesksBeatsOdometryTenfold) {
   }
 }
 
+// rho = 0.99: reflections nearly as strong as the line of sight, a
+// position-dependent phase error of up to ~1 rad. With each piece's
+// multipath variance measured from its RSSI the joint window trusts those
+// links less and follows the odometry more; with phase_std alone for every
+// read it bends the path to fit the multipath (docs/BENCHMARKS.md: 10-seed
+// means). Both runs from the same known start, on the same recording.
+TEST(RfidTracker, StrongMultipathMeasuredFromTheRssiWeighsLess) {
+  sim::Scenario s = sim::Scenario::load(std::string(RELOCK_SOURCE_DIR) + "/config/lab_o.ini",
+                                        {"rfid.rho=0.99", "lidar.enabled=false", "scenario.seed=1"});
+  const auto out = sim::simulate(s, test::temp_dir("rfid_rho099"));
+  const Recording r = load(out.rawlog.substr(0, out.rawlog.size() - 7));
+  RfidTrackingOptions rssi, constant;
+  rssi.window.rssi_multipath = true;
+  rssi.window.multipath_correlation_m = constant.window.multipath_correlation_m = 0.15;
+  const auto measured = track(r, true, nullptr, rssi), flat = track(r, true, nullptr, constant);
+  const auto em = eval::trajectory_errors(measured->trajectory(), r.truth);
+  const auto ef = eval::trajectory_errors(flat->trajectory(), r.truth);
+  ASSERT_TRUE(em && ef && em->ate_mean_after_1m && ef->ate_mean_after_1m);
+  EXPECT_LT(*em->ate_mean_after_1m, *ef->ate_mean_after_1m);
+  EXPECT_DOUBLE_EQ(em->coverage, 1.0);
+}
+
 TEST(RfidTracker, RfidSilentFor30sTheTrackGoesOnByOdometryAndRelocks) {
   const Recording& clean = bundled("lab_desks");
   Recording r = clean;

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "relock/core/error.h"
+#include "relock/rfid/multipath.h"
 #include "relock/rfid/phase_model.h"
 #include "relock/rfid/unwrap.h"
 #include "relock/rfid/window_smoother.h"
@@ -63,7 +64,16 @@ void WindowOptions::bind(core::IniSection& s) {
       .add("refit", refit,
            "after each segment: joint (every segment pose of the window re-estimated together, odometry "
            "between them) | rigid (the window as one rigid super-segment, as published) | none")
-      .add("phase_std_rad", phase_std, "phase noise and multipath: the weight of the reads in the joint window");
+      .add("phase_std_rad", phase_std,
+           "phase noise and multipath: the weight of the reads in the joint window (with rssi_multipath: "
+           "plus each piece's multipath variance)")
+      .add("rssi_multipath", rssi_multipath,
+           "true: each phase piece's multipath variance in the joint window is measured from its RSSI's spread "
+           "(added to phase_std_rad^2)")
+      .add("rssi_noise_db", rssi_noise_db, "RSSI spread that is not multipath (shadowing, reader noise), dB")
+      .add("multipath_correlation_m", multipath_correlation_m,
+           "joint: reads closer than this along the path share their multipath error (a piece counts travel / "
+           "this independent reads)");
 }
 
 void WindowOptions::validate(const std::string& source) const {
@@ -71,6 +81,8 @@ void WindowOptions::validate(const std::string& source) const {
   if (refit != "joint" && refit != "rigid" && refit != "none")
     throw Error(source + ": [window] refit: '" + refit + "' is not joint, rigid or none");
   core::require_positive(source, "window", "phase_std_rad", phase_std);
+  if (!(rssi_noise_db >= 0)) throw Error(source + ": [window] rssi_noise_db must be >= 0");
+  core::require_positive(source, "window", "multipath_correlation_m", multipath_correlation_m);
 }
 
 // The fit data of a stretch of path: reads grouped per link into gap-free,
@@ -82,6 +94,7 @@ struct SegmentPoseEstimator::Stretch {
   std::vector<std::size_t> sample;  // per read
   std::vector<std::size_t> placed;  // per read: index into reads_
   std::vector<double> travel;       // per piece
+  std::vector<double> multipath_variance;  // per piece, rad^2, from the RSSI (multipath_variance())
   std::size_t n_pieces = 0, moving = 0, tags = 0;
 };
 
@@ -126,9 +139,24 @@ void SegmentPoseEstimator::place_pending() {
     if (s == newest()) s = newest() > base_ ? newest() - 1 : newest();
     const double span = at(std::min(s + 1, newest())).t - at(s).t;
     const double frac = span > 0 ? std::clamp((r.t - at(s).t) / span, 0.0, 1.0) : 0.0;
-    reads_.push_back({s, frac, refs_.index(r.epc), antenna, r.freq, r.phase, r.t});
+    reads_.push_back({s, frac, refs_.index(r.epc), antenna, r.freq, r.phase, r.t, r.rssi});
   }
   pending_.erase(pending_.begin(), pending_.begin() + static_cast<long>(used));
+}
+
+double SegmentPoseEstimator::multipath_variance(const std::vector<std::size_t>& idx, const std::vector<Eigen::Vector2d>& pos,
+                                                const std::vector<double>& boresight, std::size_t begin, std::size_t end,
+                                                int antenna) const {
+  // The piece's own multipath, from its RSSI (rfid/multipath.h): links
+  // near a strong reflector weigh less, each as much as its RSSI says.
+  if (!wo_.rssi_multipath) return 0.0;
+  const auto& m = mounts_[antenna];
+  const Eigen::Vector3d tag = refs_.position(reads_[idx[begin]].reference);
+  std::vector<RssiSample> rs;
+  for (std::size_t j = begin; j < end; ++j)
+    rs.push_back({reads_[idx[j]].rssi, Eigen::Vector3d(pos[j].x() - tag.x(), pos[j].y() - tag.y(), m.z - tag.z()).norm(),
+                  core::wrap_to_pi(std::atan2(tag.y() - pos[j].y(), tag.x() - pos[j].x()) - boresight[j])});
+  return multipath_phase_variance(rs, m.beam_width, wo_.rssi_noise_db);
 }
 
 SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std::size_t moving_from,
@@ -136,7 +164,7 @@ SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std
   Stretch st;
   const core::Pose2D anchor = at(newest()).world;
   // Reads per link (reference, antenna, channel), in time order.
-  std::map<std::tuple<int, int, double>, std::vector<std::size_t>> links;
+  std::map<LinkKey, std::vector<std::size_t>> links;
   for (std::size_t i = 0; i < reads_.size(); ++i) {
     const auto& r = reads_[i];
     if (r.sample < first || r.sample >= newest() || (!skip.empty() && skip[r.reference])) continue;
@@ -148,6 +176,7 @@ SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std
     std::stable_sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return reads_[a].t < reads_[b].t; });
     // Antenna positions at the reads, from the current pose estimates.
     std::vector<Eigen::Vector2d> pos(idx.size());
+    std::vector<double> boresight(idx.size());
     for (std::size_t k = 0; k < idx.size(); ++k) {
       const auto& r = reads_[idx[k]];
       const core::Pose2D& w0 = at(r.sample).world;
@@ -156,6 +185,7 @@ SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std
       const auto& m = mounts_[r.antenna];
       const core::Pose2D a = core::compose(robot, {m.x, m.y, m.yaw});
       pos[k] = {a.x, a.y};
+      boresight[k] = a.yaw;
     }
     std::size_t begin = 0;
     for (std::size_t k = 1; k <= idx.size(); ++k) {
@@ -172,6 +202,7 @@ SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std
         const std::vector<double> phase = unwrap_phase(wrapped);
         const int piece = static_cast<int>(st.n_pieces++);
         st.travel.push_back(travel);
+        st.multipath_variance.push_back(multipath_variance(idx, pos, boresight, begin, k, std::get<1>(key)));
         for (std::size_t j = begin; j < k; ++j) {
           const auto& r = reads_[idx[j]];
           PoseFitRead f;
@@ -224,14 +255,18 @@ double position_std(const Eigen::Matrix3d& c) {
 
 }  // namespace
 
-std::vector<double> SegmentPoseEstimator::piece_weights(const std::vector<int>& reads, const std::vector<double>& travel) const {
-  // Reads within read_correlation_m of each other share their multipath
-  // error: a piece counts as travel / read_correlation_m independent reads.
+std::vector<double> SegmentPoseEstimator::piece_weights(const std::vector<int>& reads, const std::vector<double>& travel,
+                                                        double correlation_m, const std::vector<double>* multipath) const {
+  // Reads within correlation_m of each other share their multipath error:
+  // a piece counts as travel / correlation_m independent reads. Its phase
+  // variance: phase_std^2, plus (the joint window) the multipath variance
+  // its RSSI shows.
   std::vector<double> w(reads.size());
   for (std::size_t p = 0; p < reads.size(); ++p) {
-    const double independent = std::max(1.0, std::min<double>(reads[p], travel[p] / so_.fit.read_correlation_m));
+    const double independent = std::max(1.0, std::min<double>(reads[p], travel[p] / correlation_m));
     const double inflation = std::max(1.0, reads[p] / independent);
-    w[p] = 1.0 / (wo_.phase_std * wo_.phase_std * inflation);
+    const double variance = wo_.phase_std * wo_.phase_std + (multipath ? (*multipath)[p] : 0.0);
+    w[p] = 1.0 / (variance * inflation);
   }
   return w;
 }
@@ -437,7 +472,7 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
     piece_reads[f.piece]++;
   }
   pb.n_pieces = st.n_pieces;
-  pb.piece_weight = piece_weights(piece_reads, st.travel);
+  pb.piece_weight = piece_weights(piece_reads, st.travel, wo_.multipath_correlation_m, &st.multipath_variance);
   const WindowSolution sol = smooth_window(pb);
   const Eigen::Matrix3d cov = sol.covariance.bottomRightCorner<3, 3>();
   est.rms = sol.rms;
@@ -484,7 +519,12 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {
   {
     std::vector<int> n(st.n_pieces, 0);
     for (const auto& r : st.reads) n[r.piece]++;
-    pb.piece_weight = piece_weights(n, st.travel);
+    // Neither the RSSI's multipath variance nor the window's correlation
+    // length: measured on pieces placed by a hypothesis the first did not
+    // separate the hypotheses better (lab_o at rho = 0.99), and the second
+    // shrank the margins so that 3 of 10 lab_o starts came one retry later
+    // (docs/DESIGN.md, "RFID tracking").
+    pb.piece_weight = piece_weights(n, st.travel, so_.fit.read_correlation_m);
   }
   pb.references = refs_.positions();
   pb.mounts = mounts_;

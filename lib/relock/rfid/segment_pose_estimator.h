@@ -6,6 +6,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "relock/core/antenna.h"
@@ -55,6 +56,21 @@ struct WindowOptions {
   // "none" keeps the chain.
   std::string refit = "joint";
   double phase_std = 0.15;    // rad: phase noise and multipath, the weight of the reads in "joint"
+  // "joint": each phase piece's multipath variance measured from the
+  // spread of its RSSI (see SegmentPoseEstimator::multipath_variance),
+  // less rssi_noise_db of RSSI spread that is not multipath.
+  // Off by default: on corridor_long it made the RFID-only track 4.4 ->
+  // 18 cm and the fused test fail (docs/BENCHMARKS.md); on lab_o it helps.
+  bool rssi_multipath = false;
+  double rssi_noise_db = 2.0;
+  // "joint": reads closer than this along the path share their multipath
+  // error (a piece counts travel / this independent reads). A reflection's
+  // phase turns once per wavelength of path difference: lambda / |u_image -
+  // u_tag| of travel (u: unit vectors from the antenna), 0.3-1 m for a wall
+  // 0.3 m behind the tag seen from 1-3 m, 0.1-0.3 m for a farther wall.
+  // The fit's covariance and the global start keep [segment]
+  // read_correlation_m.
+  double multipath_correlation_m = 0.05;  // 0.15 with rssi_multipath on lab_o (docs/BENCHMARKS.md)
 
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;
@@ -144,9 +160,10 @@ class SegmentPoseEstimator {
     double frac;         // towards the next one
     int reference;       // index into refs_
     int antenna;         // index into mounts_
-    double freq, phase, t;
+    double freq, phase, t, rssi;
   };
   struct Stretch;  // fit data built from a range of samples
+  using LinkKey = std::tuple<int, int, double>;  // reference, antenna, frequency
 
   Sample& at(std::size_t abs) { return samples_[abs - base_]; }
   const Sample& at(std::size_t abs) const { return samples_[abs - base_]; }
@@ -160,7 +177,10 @@ class SegmentPoseEstimator {
   void grow_covariance(double ds);
   void trim();
   bool doubt();
-  std::vector<double> piece_weights(const std::vector<int>& reads_per_piece, const std::vector<double>& travel) const;
+  std::vector<double> piece_weights(const std::vector<int>& reads_per_piece, const std::vector<double>& travel,
+                                    double correlation_m, const std::vector<double>* multipath = nullptr) const;
+  double multipath_variance(const std::vector<std::size_t>& idx, const std::vector<Eigen::Vector2d>& pos,
+                            const std::vector<double>& boresight, std::size_t begin, std::size_t end, int antenna) const;
 
   ReferenceTags refs_;
   core::AntennaMounts mounts_;

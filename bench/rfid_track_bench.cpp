@@ -50,6 +50,23 @@ double mean(const std::vector<double>& v) {
   return v.empty() ? NAN : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
 }
 
+// Heading RMSE (deg) over the truth's poses once 1 m has been travelled:
+// without the path that the global start placed.
+double yaw_rmse_after_1m(const core::Trajectory& est, const core::Trajectory& truth) {
+  double s = 0, yaw2 = 0;
+  std::size_t n = 0;
+  const auto& p = truth.poses();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (i > 0) s += std::hypot(p[i].pose.x - p[i - 1].pose.x, p[i].pose.y - p[i - 1].pose.y);
+    if (s < 1.0) continue;
+    if (const auto q = est.interpolate(p[i].t)) {
+      const double d = core::wrap_to_pi(q->yaw - p[i].pose.yaw);
+      yaw2 += d * d, ++n;
+    }
+  }
+  return n ? std::sqrt(yaw2 / n) * 180 / M_PI : NAN;
+}
+
 // The travel along the true path at each of its poses.
 double travel_at(const core::Trajectory& truth, double t) {
   double s = 0;
@@ -104,7 +121,7 @@ int run(int argc, char** argv) {
   std::printf("scenario %s, %u seeds, %s start\n", scenario_path.c_str(), seeds, known_start ? "known" : "global");
   std::printf("%5s %9s %9s %9s %9s %9s %8s %8s %9s %7s %7s\n", "seed", "odo_m", "rfid_m", "rfid_yaw", "err_at_1m", "fix_at_m",
               "accept", "reject", "seg_ms", "glob_s", "x_rt");
-  std::vector<double> odo_err, rfid_err, rfid_yaw, fix_err, seg_ms, glob_s, rt, lidar_err, fused_err;
+  std::vector<double> odo_err, rfid_err, rfid_yaw, rfid_yaw1, fix_err, seg_ms, glob_s, rt, lidar_err, fused_err;
   std::vector<double> isar_err, isar_ate, isar_yaw, isar_rt, tags_isar, tags_truth, tags_odo, isar_lr, isar_hr;
   // ATE RMSE over the whole run, and the time to be back within 0.3 m after each kidnap ([path] kidnap).
   std::vector<double> odo_rmse, rfid_rmse, lidar_rmse, fused_rmse, rfid_back, lidar_back, fused_back;
@@ -193,8 +210,8 @@ int run(int argc, char** argv) {
     if (trace)  // each RFID estimate: time, outcome, error against the truth
       for (const auto& est : rfid.estimates()) {
         const auto tp = truth.interpolate(est.t);
-        std::printf("        t %7.2f %s %-3s err %6.3f  %s\n", est.t - truth.start_time(), est.global ? "global " : "segment",
-                    est.accepted ? "ok" : "no", tp ? std::hypot(est.pose.x - tp->x, est.pose.y - tp->y) : NAN, est.reason.c_str());
+        std::printf("        t %7.2f %s %-3s err %6.3f rms %.3f n %zu  %s\n", est.t - truth.start_time(), est.global ? "global " : "segment",
+                    est.accepted ? "ok" : "no", tp ? std::hypot(est.pose.x - tp->x, est.pose.y - tp->y) : NAN, est.rms, est.n_reads, est.reason.c_str());
       }
     const auto kidnaps = sim::parse_rows(s.path.kidnap, 4);
     for (std::size_t k = 0; k < kidnaps.size(); ++k) {
@@ -253,6 +270,7 @@ int run(int argc, char** argv) {
     if (std::isfinite(om)) odo_err.push_back(om);
     if (std::isfinite(em)) rfid_err.push_back(em);
     if (er) rfid_yaw.push_back(er->yaw_rmse_deg);
+    rfid_yaw1.push_back(yaw_rmse_after_1m(rfid.trajectory(), truth));
     if (std::isfinite(fe)) fix_err.push_back(fe);
     if (std::isfinite(seg)) seg_ms.push_back(seg);
     glob_s.push_back(gs);
@@ -264,6 +282,7 @@ int run(int argc, char** argv) {
               seeds - static_cast<unsigned>(fixes));
   fs::remove_all(dir);
   std::printf("rfid / odometry mean error after 1 m: %.3f\n", mean(rfid_err) / mean(odo_err));
+  std::printf("rfid yaw RMSE after 1 m: %.3f deg (whole run: %.3f deg)\n", mean(rfid_yaw1), mean(rfid_yaw));
   if (with_isar)
     std::printf("isar: mean %.4f m, after 1 m %.4f m, yaw %.2f deg; targets from isar %.4f m, truth %.4f m, odometry %.4f m "
                 "(%zu, %zu, %zu seeds); loop's choice: +-%.4f m, +-%.2f deg on average; %.0fx real time\n",

@@ -9,6 +9,7 @@
 
 #include "commands.h"
 #include "relock/core/error.h"
+#include "relock/core/interrupt.h"
 
 namespace {
 
@@ -62,8 +63,14 @@ int main(int argc, char** argv) {
   }
   relock::app::Args args{"relock " + name};
   for (int i = 2; i < argc; ++i) args.emplace_back(argv[i]);
+  // SIGINT and SIGTERM only set a flag; the work loops see it and unwind,
+  // removing their temporaries, to the catch below.
+  relock::install_interrupt_handlers();
   try {
     return it->second.run(args);
+  } catch (const relock::Interrupted& e) {
+    std::fprintf(stderr, "error: interrupted\n");
+    return 128 + e.signal_number();
   } catch (const TCLAP::ArgException& e) {
     std::fprintf(stderr, "error: %s (see 'relock %s --help')\n", e.error().c_str(), name.c_str());
     return 2;

@@ -9,6 +9,7 @@
 #include "commands.h"
 #include "relock/core/error.h"
 #include "relock/core/files.h"
+#include "relock/core/interrupt.h"
 #include "relock/io/map_loader.h"
 #include "relock/io/tum.h"
 #include "relock/lidar/icp_slam.h"
@@ -28,6 +29,11 @@ int map_command(const Args& args) {
   if (!parse(cmd, args)) return 0;
   const std::string stem = strip_suffixes(out.getValue(), {".gz", ".gridmap"});
   if (stem + ".gridmap.gz" != out.getValue()) throw Error("--out must end in .gridmap.gz (is '" + out.getValue() + "')");
+  // The grid, its picture, YAML and trajectory are staged beside the target
+  // and moved into place together, the grid last.
+  const std::filesystem::path stem_path(stem);
+  const std::string name = stem_path.filename().string();
+  StagedFiles staged(stem_path.parent_path().string(), name, name + ".gridmap.gz");
   lidar::IcpSlamOptions o;
   o.resolution = res.getValue();
   o.max_range = range.getValue();
@@ -36,9 +42,11 @@ int map_command(const Args& args) {
     if (tty) std::printf("\rmap: %3.0f %%", 100 * f), std::fflush(stdout);
   });
   if (tty) std::printf("\n");
-  io::save_gridmap(out.getValue(), *result.grid);
-  io::save_map_image(stem + ".png", *result.grid, true);
-  io::write_tum(stem + ".tum", result.path);
+  io::save_gridmap(staged.path(name + ".gridmap.gz"), *result.grid);
+  io::save_map_image(staged.path(name + ".png"), *result.grid, true);
+  io::write_tum(staged.path(name + ".tum"), result.path);
+  throw_if_interrupted();
+  staged.commit();
   std::printf("wrote %s (+ %s.png, %s.yaml, %s.tum): %zu keyframes, %.1f m x %.1f m\n", out.getValue().c_str(), stem.c_str(),
               stem.c_str(), stem.c_str(), result.keyframes, result.grid->getXMax() - result.grid->getXMin(),
               result.grid->getYMax() - result.grid->getYMin());

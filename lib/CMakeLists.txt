@@ -9,6 +9,7 @@ add_library(relock STATIC
   relock/core/antenna.cpp
   relock/core/error.cpp
   relock/core/files.cpp
+  relock/core/interrupt.cpp
   relock/core/ini_section.cpp
   relock/core/odometry.cpp
   relock/core/read_log.cpp
@@ -36,6 +37,7 @@ add_library(relock STATIC
   relock/lidar/icp_matcher.cpp
   relock/lidar/icp_slam.cpp
   relock/lidar/likelihood_grid.cpp
+  relock/pipeline/recording_health.cpp
   relock/pipeline/run.cpp
   relock/pipeline/run_options.cpp
   relock/report/heat_map.cpp

@@ -12,6 +12,8 @@ add_executable(relock_tests
   io/text_formats_test.cpp
   pipeline/run_options_test.cpp
   pipeline/run_test.cpp
+  pipeline/recording_health_test.cpp
+  pipeline/faults_test.cpp
   sim/simulator_test.cpp
   rfid/phase_relock_test.cpp
   rfid/pose_fit_test.cpp
@@ -29,9 +31,10 @@ add_executable(relock_tests
   tracking/isar_tracker_test.cpp
   tracking/fused_tracker_test.cpp
   app/cli_test.cpp
+  app/interrupt_test.cpp
 )
 target_include_directories(relock_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(relock_tests PRIVATE relock::relock GTest::gtest_main ${OpenCV_LIBS})
+target_link_libraries(relock_tests PRIVATE relock::relock GTest::gtest_main nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 target_include_directories(relock_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(relock_tests PRIVATE
   RELOCK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

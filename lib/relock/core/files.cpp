@@ -18,6 +18,18 @@ void require_readable_file(const std::string& path) {
   if (!f) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");
 }
 
+namespace {
+
+// A fresh, empty staging folder at `path` (a leftover of a killed run removed).
+void make_fresh_staging(const std::string& path, const std::string& failure) {
+  std::error_code ec;
+  std::filesystem::remove_all(path, ec);
+  std::filesystem::create_directories(path, ec);
+  if (ec) throw Error(failure + " (" + ec.message() + ")");
+}
+
+}  // namespace
+
 StagedFolder::StagedFolder(std::string target, std::string marker) : target_(std::move(target)) {
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -30,9 +42,7 @@ StagedFolder::StagedFolder(std::string target, std::string marker) : target_(std
                   "): it would be replaced; choose another output folder");
   }
   staging_ = target_ + ".tmp";
-  fs::remove_all(staging_, ec);
-  fs::create_directories(staging_, ec);
-  if (ec) throw Error(target_ + ": cannot write the output folder (" + ec.message() + ")");
+  make_fresh_staging(staging_, target_ + ": cannot write the output folder");
 }
 
 StagedFolder::~StagedFolder() {
@@ -48,6 +58,41 @@ void StagedFolder::commit() {
   fs::rename(staging_, target_, ec);
   if (ec) throw Error(target_ + ": cannot move the finished output into place (" + ec.message() + ")");
   committed_ = true;
+}
+
+StagedFiles::StagedFiles(std::string dir, std::string name, std::string primary)
+    : dir_(dir.empty() ? "." : std::move(dir)), primary_(std::move(primary)) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(dir_, ec) && !fs::is_directory(dir_, ec)) throw Error(dir_ + ": exists and is not a folder");
+  staging_ = (fs::path(dir_) / (name + ".tmp")).string();
+  make_fresh_staging(staging_, target(primary_) + ": cannot write");
+}
+
+StagedFiles::~StagedFiles() {
+  std::error_code ec;
+  if (!committed_) std::filesystem::remove_all(staging_, ec);
+}
+
+std::string StagedFiles::path(const std::string& file) const { return (std::filesystem::path(staging_) / file).string(); }
+std::string StagedFiles::target(const std::string& file) const { return (std::filesystem::path(dir_) / file).string(); }
+
+void StagedFiles::commit() {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const auto move_in = [&](const std::string& file) {
+    fs::rename(path(file), target(file), ec);
+    if (ec) throw Error(target(file) + ": cannot move the finished output into place (" + ec.message() + ")");
+  };
+  fs::remove(target(primary_), ec);
+  if (ec) throw Error(target(primary_) + ": cannot replace (" + ec.message() + ")");
+  for (const auto& entry : fs::directory_iterator(staging_)) {
+    const std::string file = entry.path().filename().string();
+    if (file != primary_) move_in(file);
+  }
+  if (fs::exists(path(primary_))) move_in(primary_);
+  committed_ = true;
+  fs::remove_all(staging_, ec);
 }
 
 void write_file_atomically(const std::string& path,

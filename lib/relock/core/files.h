@@ -34,6 +34,32 @@ class StagedFolder {
   bool committed_ = false;
 };
 
+/// Files built in a staging folder beside their targets (`<dir>/<name>.tmp/`)
+/// and moved into `dir` only by commit(): the old `primary` (the file a user
+/// or a later command takes as the result, e.g. the rawlog) is removed first
+/// and the new one moved in last, so that a primary is never found beside
+/// companions of another run, nor without its own. Gone, unless committed,
+/// when the object is destroyed; a staging folder left by a killed process
+/// is removed by the next one with the same target.
+class StagedFiles {
+ public:
+  StagedFiles(std::string dir, std::string name, std::string primary);
+  ~StagedFiles();
+  StagedFiles(const StagedFiles&) = delete;
+  StagedFiles& operator=(const StagedFiles&) = delete;
+
+  /// Where to write `file` (a bare file name) until commit().
+  std::string path(const std::string& file) const;
+  /// Where `file` will be once committed.
+  std::string target(const std::string& file) const;
+  /// Moves every staged file into place, the primary last.
+  void commit();
+
+ private:
+  std::string dir_, staging_, primary_;
+  bool committed_ = false;
+};
+
 /// Throws relock::Error "path: cannot read (reason)" unless path is a readable regular file.
 void require_readable_file(const std::string& path);
 

@@ -11,7 +11,10 @@ void CorrectionOptions::bind(core::IniSection& s) {
   s.add("method", method, "mean | local: which correction error_corrected_m reports")
       .add("radius_m", radius_m, "local: weight by the distance between target and reference estimates")
       .add("path_scale_m", path_scale_m, "local: and by their distance along the path")
-      .add("prior_weight", prior_weight, "local: weight of the mean error, where no reference is near");
+      .add("prior_weight", prior_weight, "local: weight of the mean error, where no reference is near")
+      .add("outlier_m", outlier_m,
+           "a reference whose error differs this much from the local correction of the others at it is left out "
+           "(moved after its survey)");
 }
 
 void CorrectionOptions::validate(const std::string& source) const {
@@ -20,6 +23,7 @@ void CorrectionOptions::validate(const std::string& source) const {
   core::require_positive(source, "correction", "radius_m", radius_m);
   core::require_positive(source, "correction", "path_scale_m", path_scale_m);
   core::require_positive(source, "correction", "prior_weight", prior_weight);
+  core::require_positive(source, "correction", "outlier_m", outlier_m);
 }
 
 double path_position(const core::Trajectory& trajectory, const Eigen::Vector2d& p) {
@@ -79,6 +83,21 @@ std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>
     out.references.push_back(e);
   }
   if (out.references.empty()) return std::nullopt;
+  while (out.references.size() >= 3) {
+    std::size_t worst = 0;
+    double worst_residual = -1.0;
+    for (std::size_t k = 0; k < out.references.size(); ++k) {
+      const auto& ref = out.references[k];
+      const int skip = static_cast<int>(k);
+      const Eigen::Vector3d predicted =
+          local_correction(out.references, mean_error(out.references, skip), ref.estimated, ref.path_s, o, skip);
+      const double residual = (ref.error() - predicted).head<2>().norm();
+      if (residual > worst_residual) worst_residual = residual, worst = k;
+    }
+    if (!(worst_residual > o.outlier_m)) break;
+    out.rejected.push_back({out.references[worst], worst_residual});
+    out.references.erase(out.references.begin() + static_cast<std::ptrdiff_t>(worst));
+  }
   out.mean_error = mean_error(out.references, -1);
   for (const auto& r : results) {
     if (r.estimate.status == rfid::TagStatus::kNotLocated) continue;

@@ -19,6 +19,7 @@ struct CorrectionOptions {
   double radius_m = 2.0;         // local: weight exp(-d^2 / 2 r^2) by distance between estimates
   double path_scale_m = 3.0;     // local: and exp(-ds^2 / 2 s^2) by distance along the path
   double prior_weight = 0.05;    // local: the mean error's weight, where no reference is near
+  double outlier_m = 0.4;        // a reference whose error differs this much from its neighbours' is left out
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;
 };
@@ -41,8 +42,16 @@ struct LeaveOneOut {
   double raw_m = 0.0, mean_m = 0.0, local_m = 0.0;  // mean error of the held-out references
 };
 
+/// A reference left out of the correction: its error disagrees with what
+/// the others predict for it (a tag moved after its survey, a wrong survey).
+struct RejectedReference {
+  ReferenceError reference;
+  double residual_m = 0.0;  // |its error - the local correction of the others at it|
+};
+
 struct CorrectionResult {
-  std::vector<ReferenceError> references;
+  std::vector<ReferenceError> references;  // the ones the correction uses
+  std::vector<RejectedReference> rejected;
   Eigen::Vector3d mean_error = Eigen::Vector3d::Zero();
   std::map<std::string, Eigen::Vector3d> mean_corrected, local_corrected;  // per located tag (targets and references)
   /// The estimates of one correction: "mean" or "local".
@@ -57,7 +66,10 @@ struct CorrectionResult {
 /// IV-D); the local one subtracts the errors of the references near the
 /// target in space and along the path, weighted by both distances and
 /// shrunk towards the mean where none is near. Only located (reliable)
-/// references count; nullopt when there is none.
+/// references count; nullopt when there is none. With 3 or more, the one
+/// whose error differs most from the others' local correction at it, by
+/// more than outlier_m, is left out, and so on until none does: trajectory
+/// error is smooth along the path, a moved tag's is not.
 std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>& results,
                                               const core::Trajectory& trajectory, const CorrectionOptions& options);
 

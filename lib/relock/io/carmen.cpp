@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "relock/core/error.h"
+#include "relock/core/interrupt.h"
 #include "relock/core/files.h"
 
 namespace relock::io {
@@ -251,6 +252,7 @@ CsvRecording read_carmen(const std::string& path, const CarmenOptions& opt, Carm
   int no = 0;
   const auto fail = [&](const std::string& m) { throw Error(path + ":" + std::to_string(no) + ": " + m); };
   while (std::getline(lines, line)) {
+    throw_if_interrupted();
     ++no;
     std::istringstream is(line);
     std::string kind;

@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "relock/core/error.h"
+#include "relock/core/interrupt.h"
 
 namespace relock::io {
 namespace {
@@ -63,6 +64,7 @@ std::size_t CsvReader::column(const std::string& name) const {
 }
 
 bool CsvReader::next_row() {
+  throw_if_interrupted();
   std::string line;
   while (std::getline(in_, line)) {
     ++line_;

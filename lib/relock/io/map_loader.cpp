@@ -11,6 +11,7 @@
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
@@ -70,6 +71,53 @@ std::string shortest_decimal(float v) {
   return std::string(buf, r.ptr);
 }
 
+// An image's width and height from its header, without decoding it
+// (PNG, PGM/PPM, BMP, JPEG); false for a format not recognized here.
+bool image_size_from_header(const std::string& path, double& width, double& height) {
+  std::ifstream f(path, std::ios::binary);
+  std::vector<unsigned char> b(64 * 1024);
+  f.read(reinterpret_cast<char*>(b.data()), static_cast<std::streamsize>(b.size()));
+  b.resize(static_cast<std::size_t>(f.gcount()));
+  const auto be16 = [&](std::size_t i) { return double((b[i] << 8) | b[i + 1]); };
+  const auto be32 = [&](std::size_t i) { return double((uint32_t(b[i]) << 24) | (b[i + 1] << 16) | (b[i + 2] << 8) | b[i + 3]); };
+  const auto le32 = [&](std::size_t i) {
+    return double(int32_t(uint32_t(b[i]) | (b[i + 1] << 8) | (b[i + 2] << 16) | (uint32_t(b[i + 3]) << 24)));
+  };
+  if (b.size() >= 24 && b[0] == 0x89 && b[1] == 'P' && b[2] == 'N' && b[3] == 'G') {
+    width = be32(16), height = be32(20);
+    return true;
+  }
+  if (b.size() >= 26 && b[0] == 'B' && b[1] == 'M') {
+    width = std::abs(le32(18)), height = std::abs(le32(22));
+    return true;
+  }
+  if (b.size() >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6') {
+    std::string text(b.begin() + 2, b.end());
+    std::istringstream is;
+    std::string cleaned;  // comments removed
+    for (std::size_t i = 0; i < text.size(); ++i) {
+      if (text[i] == '#')
+        while (i < text.size() && text[i] != '\n') ++i;
+      else
+        cleaned += text[i];
+    }
+    is.str(cleaned);
+    return static_cast<bool>(is >> width >> height);
+  }
+  if (b.size() >= 4 && b[0] == 0xFF && b[1] == 0xD8) {
+    for (std::size_t i = 2; i + 9 < b.size();) {
+      if (b[i] != 0xFF) return false;
+      const unsigned char m = b[i + 1];
+      if (m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC) {
+        height = be16(i + 5), width = be16(i + 7);
+        return true;
+      }
+      i += 2 + static_cast<std::size_t>(be16(i + 2));
+    }
+  }
+  return false;
+}
+
 // ROS map_server semantics: a pixel's occupancy is (255 - v) / 255 (v / 255
 // when negated); above occupied_thresh it is occupied, below free_thresh free,
 // otherwise unknown. MRPT cells hold the probability of being free.
@@ -78,8 +126,11 @@ std::string shortest_decimal(float v) {
 std::shared_ptr<COccupancyGridMap2D> grid_from_image(const std::string& image_path, const ImageMapOptions& o,
                                                      const std::string& origin_source) {
   require_readable_file(image_path);
+  double header_w = 0, header_h = 0;
+  if (image_size_from_header(image_path, header_w, header_h)) check_map_cells(image_path, header_w, header_h, o.max_cells);
   const cv::Mat img = cv::imread(image_path, cv::IMREAD_GRAYSCALE);
   if (img.empty()) throw Error(image_path + ": not an image OpenCV can read");
+  check_map_cells(image_path, img.cols, img.rows, o.max_cells);
   if (!(o.resolution > 0.0)) throw Error(image_path + ": resolution must be positive");
   if (!(o.free_thresh >= 0.0 && o.free_thresh < o.occupied_thresh && o.occupied_thresh <= 1.0))
     throw Error(image_path + ": thresholds must satisfy 0 <= free_thresh < occupied_thresh <= 1");
@@ -107,7 +158,7 @@ std::shared_ptr<COccupancyGridMap2D> grid_from_image(const std::string& image_pa
   return grid;
 }
 
-LoadedMap load_ros_yaml(const std::string& path) {
+LoadedMap load_ros_yaml(const std::string& path, double max_cells) {
   LoadedMap out;
   mrpt::containers::yaml y;
   try {
@@ -119,6 +170,7 @@ LoadedMap load_ros_yaml(const std::string& path) {
     if (!y.has(key)) throw Error(path + ": missing key '" + key + "'");
   };
   ImageMapOptions o;
+  o.max_cells = max_cells;
   std::string image;
   try {
     need("image");
@@ -161,6 +213,9 @@ LoadedMap load_occupancy_grid(const std::string& path, const ImageMapOptions& im
       mrpt::io::CFileGZInputStream f(path);
       auto grid = std::make_shared<COccupancyGridMap2D>();
       mrpt::serialization::archiveFrom(f) >> *grid;
+      // MRPT's reader has allocated it (as much as the file holds): refused
+      // before the copies and caches a run makes of it.
+      check_map_cells(path, grid->getSizeX(), grid->getSizeY(), image.max_cells);
       return {grid, {}};
     }
     if (ends_with(name, ".simplemap") || ends_with(name, ".simplemap.gz")) {
@@ -170,6 +225,7 @@ LoadedMap load_occupancy_grid(const std::string& path, const ImageMapOptions& im
       auto grid = std::make_shared<COccupancyGridMap2D>(-1.0f, 1.0f, -1.0f, 1.0f,
                                                        static_cast<float>(image.resolution));
       grid->loadFromSimpleMap(sm);
+      check_map_cells(path, grid->getSizeX(), grid->getSizeY(), image.max_cells);
       return {grid, {}};
     }
   } catch (const Error&) {
@@ -178,10 +234,19 @@ LoadedMap load_occupancy_grid(const std::string& path, const ImageMapOptions& im
     throw Error(path + ": corrupt or truncated map file (" +
                 concise_message(e) + ")");
   }
-  if (ends_with(name, ".yaml") || ends_with(name, ".yml")) return load_ros_yaml(path);
+  if (ends_with(name, ".yaml") || ends_with(name, ".yml")) return load_ros_yaml(path, image.max_cells);
   for (const char* ext : {".png", ".pgm", ".jpg", ".jpeg", ".bmp"})
     if (ends_with(name, ext)) return {grid_from_image(path, image, path), {}};
   throw Error(path + ": unknown map type (expected .gridmap[.gz], .simplemap[.gz], .yaml or an image)");
+}
+
+void check_map_cells(const std::string& source, double size_x, double size_y, double max_cells) {
+  const double cells = size_x * size_y;
+  if (cells <= max_cells) return;
+  std::ostringstream msg;
+  msg << source << ": the map has " << std::setprecision(12) << size_x << " x " << size_y << " = " << cells
+      << " cells, more than the limit of " << max_cells << " ([input] max_map_cells)";
+  throw Error(msg.str());
 }
 
 std::shared_ptr<COccupancyGridMap2D> make_placed_grid(double x_min, double y_min, unsigned size_x, unsigned size_y,

@@ -10,8 +10,16 @@ class COccupancyGridMap2D;
 
 namespace relock::io {
 
+/// The most cells a loaded map may have unless configured otherwise
+/// ([input] max_map_cells): 5e7 cells are 354 m x 354 m at 5 cm, about
+/// tens of MB per copy of the grid (the lidar tracker keeps a padded copy
+/// and MRPT a per-cell likelihood cache), on a machine that runs several
+/// jobs. A larger map is refused before it is allocated.
+constexpr double kDefaultMaxMapCells = 5e7;
+
 /// How a map that is only an image is placed in the world.
 struct ImageMapOptions {
+  double max_cells = kDefaultMaxMapCells;  // of any map type; checked before the grid is allocated
   double resolution = 0.05;              // metres per pixel
   double origin_x = 0.0, origin_y = 0.0;  // world position of the lower-left pixel
   double occupied_thresh = 0.65;          // as ROS map_server
@@ -39,6 +47,10 @@ constexpr double kMaxCellPlacementError = 1e-4;
 /// resolution, whatever the origin (see make_placed_grid).
 /// Throws relock::Error naming the file (and key) on bad input.
 LoadedMap load_occupancy_grid(const std::string& path, const ImageMapOptions& image = {});
+
+/// Throws relock::Error "<source>: the map has W x H = N cells, more than
+/// the limit of M ([input] max_map_cells)" when W x H > max_cells.
+void check_map_cells(const std::string& source, double size_x, double size_y, double max_cells);
 
 /// A grid of `size_x` x `size_y` cells of `resolution`, filled with
 /// `p_free`, whose lower-left corner is at (x_min, y_min) exactly.

@@ -18,6 +18,7 @@
 #include <limits>
 
 #include "relock/core/error.h"
+#include "relock/core/interrupt.h"
 #include "relock/io/csv.h"
 #include "relock/io/observation_rfid_phase.h"
 #include "relock/io/rawlog_writer.h"
@@ -252,6 +253,7 @@ RawlogReader::RawlogReader(const std::string& path) : impl_(std::make_unique<Imp
 RawlogReader::~RawlogReader() = default;
 
 bool RawlogReader::next(RawlogEvent& event) {
+  throw_if_interrupted();
   while (impl_->pending.empty())
     if (!impl_->read_entry()) {
       if (!impl_->untimed.empty())

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "relock/core/error.h"
+#include "relock/core/interrupt.h"
 #include "relock/io/observation_rfid_phase.h"
 
 namespace relock::io {
@@ -139,6 +140,7 @@ RawlogWriter::~RawlogWriter() {
 }
 
 void RawlogWriter::add_odometry(const core::OdometrySample& s, const std::string& label) {
+  throw_if_interrupted();
   const auto ts = mrpt::Clock::fromDouble(s.t);
   impl_->last_time = std::max(impl_->last_time, ts);
   if (impl_->format == RawlogFormat::kObservationsOnly) {
@@ -171,6 +173,7 @@ void RawlogWriter::add_odometry(const core::OdometrySample& s, const std::string
 }
 
 void RawlogWriter::add_observation(const std::shared_ptr<mrpt::obs::CObservation>& obs) {
+  throw_if_interrupted();
   impl_->last_time = std::max(impl_->last_time, obs->timestamp);
   if (impl_->format == RawlogFormat::kObservationsOnly) {
     *impl_->archive << *obs;

@@ -1,4 +1,5 @@
 #include "relock/pipeline/run.h"
+#include "relock/pipeline/recording_health.h"
 
 #include <mrpt/maps/COccupancyGridMap2D.h>
 #include <sys/resource.h>
@@ -18,6 +19,7 @@
 
 #include "relock/core/error.h"
 #include "relock/core/files.h"
+#include "relock/core/interrupt.h"
 #include "relock/core/read_log.h"
 #include "relock/correction/drift_correction.h"
 #include "relock/eval/statistics.h"
@@ -78,7 +80,9 @@ Inputs read_inputs(const RunOptions& o, const std::function<void(const std::stri
   if (gt.empty() && fs::exists(io::ground_truth_path_for(o.input.rawlog))) gt = io::ground_truth_path_for(o.input.rawlog);
   if (!gt.empty()) in.truth = io::read_tum(gt);
   if (!o.input.map.empty()) {
-    auto loaded = io::load_occupancy_grid(o.input.map, io::ImageMapOptions{});
+    io::ImageMapOptions map_options;
+    map_options.max_cells = o.input.max_map_cells;
+    auto loaded = io::load_occupancy_grid(o.input.map, map_options);
     for (const auto& w : loaded.warnings) warn(w);
     in.grid = loaded.grid;
   }
@@ -155,6 +159,7 @@ struct Recording {
   std::size_t scans = 0, odometry = 0;
   double first_t = NAN, last_t = NAN;
   double seconds = 0.0;
+  std::optional<RecordingHealth> health;
 };
 
 Recording track(const RunOptions& o, Trackers& trackers, const RunCallbacks& cb,
@@ -165,16 +170,18 @@ Recording track(const RunOptions& o, Trackers& trackers, const RunCallbacks& cb,
   io::RawlogEvent ev;
   std::size_t n = 0;
   core::ReadLog log;  // the tags' reads, packed while the filters run
+  RecordingHealth& health = rec.health.emplace(o.input.max_odometry_speed, o.input.sensor_gap_s);
   const auto report = [&](double fraction) {
     if (cb.progress) cb.progress({"tracking", fraction, std::isnan(rec.first_t) ? 0.0 : rec.last_t - rec.first_t, "s"});
   };
   while (reader.next(ev)) {
     const double t = io::event_time(ev);
-    if (std::isnan(rec.first_t)) rec.first_t = t;
+    if (std::isnan(rec.first_t)) rec.first_t = t, health.start(t);
     rec.last_t = t;
-    if (std::holds_alternative<io::ScanEvent>(ev)) ++rec.scans;
-    if (std::holds_alternative<io::OdometryEvent>(ev)) ++rec.odometry;
+    if (std::holds_alternative<io::ScanEvent>(ev)) ++rec.scans, health.scan(t);
+    if (auto* odo = std::get_if<io::OdometryEvent>(&ev)) ++rec.odometry, health.odometry(odo->sample);
     if (const auto* r = std::get_if<io::RfidEvent>(&ev)) {
+      health.rfid(t, r->reads.size());
       log.append(r->reads);
       if (rec.mounts.empty()) rec.mounts = r->antennas;
     }
@@ -186,12 +193,50 @@ Recording track(const RunOptions& o, Trackers& trackers, const RunCallbacks& cb,
   if (rec.odometry == 0)
     throw Error(o.input.rawlog + ": no odometry (CObservationOdometry or CActionRobotMovement2D): every tracker needs it");
   for (auto& tr : trackers.all) tr->finish();
+  health.finish(rec.last_t);
+  if (!health.jumps().empty())
+    warn("odometry: " + std::to_string(health.jumps().size()) + " jumps faster than [input] max_odometry_speed removed");
   report(1.0);
   rec.reads = log.expand();
   if (reader.stats().time_regressions)
     warn(std::to_string(reader.stats().time_regressions) + " events older than the previous one of their sensor");
   rec.seconds = seconds_since(t0);
   return rec;
+}
+
+// What the sensors did: counts, silent spans, the odometry's still spans and
+// the jumps taken out of it (at most kListed of each listed; the counts are whole).
+Json recording_json(const Recording& rec) {
+  constexpr std::size_t kListed = 100;
+  const RecordingHealth& h = *rec.health;
+  const auto spans = [&](const std::vector<Span>& v) {
+    Json a = Json::array();
+    for (std::size_t i = 0; i < v.size() && i < kListed; ++i)
+      a.push_back({{"from_s", v[i].from_s}, {"to_s", v[i].to_s}, {"seconds", v[i].to_s - v[i].from_s}});
+    return a;
+  };
+  const auto sensor = [&](const RecordingHealth::Sensor& s, const char* count_name) {
+    Json j;
+    j[count_name] = s.events;
+    j["n_gaps"] = s.gaps.size();
+    j["gaps"] = spans(s.gaps);
+    return j;
+  };
+  Json j;
+  j["duration_s"] = number(std::isnan(rec.first_t) ? std::nullopt : std::optional<double>(rec.last_t - rec.first_t));
+  j["gap_s"] = h.gap_s();
+  Json odo = sensor(h.odometry_sensor(), "samples");
+  odo["n_still_spans"] = h.still_spans().size();
+  odo["still_spans"] = spans(h.still_spans());
+  odo["n_jumps_removed"] = h.jumps().size();
+  Json jumps = Json::array();
+  for (std::size_t i = 0; i < h.jumps().size() && i < kListed; ++i)
+    jumps.push_back({{"at_s", h.jumps()[i].at_s}, {"step_m", h.jumps()[i].step_m}});
+  odo["jumps_removed"] = jumps;
+  j["odometry"] = odo;
+  j["lidar"] = sensor(h.lidar(), "scans");
+  j["rfid"] = sensor(h.rfid_sensor(), "reads");
+  return j;
 }
 
 // The RFID tracker's own figures: its segment estimates and what it refused.
@@ -465,6 +510,10 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
       stats(err_mean, by_mean);
       stats(err_local, by_local);
       c["n_references"] = corr->references.size();
+      c["n_references_rejected"] = corr->rejected.size();
+      Json rejected = Json::array();
+      for (const auto& r : corr->rejected) rejected.push_back({{"epc", r.reference.epc}, {"residual_m", r.residual_m}});
+      c["references_rejected"] = rejected;
       c["mean_reference_error_m"] = {corr->mean_error.x(), corr->mean_error.y(), corr->mean_error.z()};
       c["mean"] = by_mean;
       c["local"] = by_local;
@@ -674,6 +723,7 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   const Json& tags = tag_stage.json;
   const double tags_s = seconds_since(t_tags);
   const auto t_report = Clock::now();
+  throw_if_interrupted();
   if (cb.progress) cb.progress({"report", NAN, 0.0, ""});
   draw_map(trackers, in, tmp);
   draw_error_plot(trackers, in, tmp);
@@ -704,6 +754,7 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   summary["trackers"] = scores.trackers;
   summary["tags"] = tags;
   summary["timing"] = timing;
+  summary["recording"] = recording_json(rec);
   write_file_atomically((tmp / "summary.json").string(), [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
   write_file_atomically((tmp / "metrics.csv").string(), [&](std::ostream& out) { out << scores.metrics_csv; });
   o.save((tmp / "config.ini").string());
@@ -757,6 +808,7 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
     for (const auto& n : figures) out << "![" << n.substr(0, n.size() - 4) << "](images/" << n << ")\n\n";
     out << "Figures: `summary.json`; effective configuration: `config.ini`.\n";
   });
+  throw_if_interrupted();
   staged.commit();
 }
 

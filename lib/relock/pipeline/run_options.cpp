@@ -48,7 +48,11 @@ void InputOptions::bind(core::IniSection& s) {
       .add("tags", tags, "tags.csv with reference and target tags")
       .add("antennas", antennas, "antennas.ini; optional when the rawlog carries the mounts")
       .add("ground_truth", ground_truth, "TUM trajectory; default <rawlog>.gt.tum if present")
-      .add("initial_pose", initial_pose, "'x y yaw_deg' or 'global'");
+      .add("initial_pose", initial_pose, "'x y yaw_deg' or 'global'")
+      .add("max_map_cells", max_map_cells, "a map of more cells is refused before it is allocated")
+      .add("max_odometry_speed", max_odometry_speed,
+           "m/s: an odometry step faster than this (plus 2 cm of noise) is a jump: removed, counted in summary.json")
+      .add("sensor_gap_s", sensor_gap_s, "s: a sensor silent this long is reported as a gap in summary.json");
 }
 
 bool InputOptions::parse_initial_pose(core::Pose2D& out) const {
@@ -76,6 +80,9 @@ void InputOptions::validate(const std::string& source) const {
   file("tags", tags, false);
   file("antennas", antennas, false);
   file("ground_truth", ground_truth, false);
+  if (!(max_map_cells >= 1)) throw Error(source + ": [input] max_map_cells must be at least 1");
+  if (!(max_odometry_speed > 0)) throw Error(source + ": [input] max_odometry_speed must be positive");
+  if (!(sensor_gap_s > 0)) throw Error(source + ": [input] sensor_gap_s must be positive");
   core::Pose2D p;
   try {
     parse_initial_pose(p);

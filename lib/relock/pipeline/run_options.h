@@ -22,6 +22,9 @@ struct InputOptions {
   std::string antennas;      // optional when the rawlog carries the mounts
   std::string ground_truth;  // optional; default <rawlog>.gt.tum if present
   std::string initial_pose = "global";  // "x y yaw_deg" or "global"
+  double max_map_cells = 5e7;           // a larger map is refused before it is allocated (io::kDefaultMaxMapCells)
+  double max_odometry_speed = 3.0;      // m/s: an odometry step faster than this is a jump, removed and counted
+  double sensor_gap_s = 2.0;            // s: a sensor silent this long is a gap in summary.json "recording"
 
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;

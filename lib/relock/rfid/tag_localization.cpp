@@ -5,6 +5,7 @@
 #include <map>
 
 #include "relock/core/error.h"
+#include "relock/core/interrupt.h"
 
 namespace relock::rfid {
 
@@ -42,6 +43,7 @@ std::vector<TagResult> locate_tags(const std::vector<core::RfidRead>& reads, con
   const Holographic holographic(o.holographic);
   std::vector<TagResult> out;
   for (std::size_t i = 0; i < all.size(); ++i) {
+    throw_if_interrupted();
     const core::Tag& tag = all[i];
     TagResult res;
     res.tag = tag;

@@ -9,6 +9,7 @@
 #include "relock/core/error.h"
 #include "relock/core/files.h"
 #include "relock/core/ini_section.h"
+#include "relock/io/map_loader.h"
 
 namespace relock::sim {
 namespace fs = std::filesystem;
@@ -56,7 +57,13 @@ std::vector<core::IniSection> sections_of(Scenario& s) {
       .add("sigma_right", s.odometry.sigma_right, "m per sample, additive Gaussian noise of d_R")
       .add("slips", s.odometry.slips,
            "'x y length bias [both]; ...': from (x, y) on, for length m, d_R reads (1 + bias) d_R (a cable duct); "
-           "both = 1: both wheels do (a wet patch: the odometry overstates the travel)");
+           "both = 1: both wheels do (a wet patch: the odometry overstates the travel)")
+      .add("freezes", s.odometry.freezes,
+           "'t0 t1; ...': from t0 to t1 s after the start the odometry repeats its last pose while the robot moves "
+           "(a stuck driver); it then goes on from there")
+      .add("jumps", s.odometry.jumps,
+           "'t dx dy; ...': at t s after the start the reported pose jumps by (dx, dy) m in the robot's frame and "
+           "stays moved (a glitch of the driver)");
   out.push_back(o);
 
   core::IniSection l("lidar");
@@ -98,7 +105,8 @@ std::vector<core::IniSection> sections_of(Scenario& s) {
       .add("shadowing_length", s.rfid.shadowing_length, "m, correlation length of the fading")
       .add("freq_hz", s.rfid.freq_hz, "carrier frequency without hopping")
       .add("channels", s.rfid.channels, "Hz list; several: the reader hops")
-      .add("hop_s", s.rfid.hop_s, "s per channel when hopping");
+      .add("hop_s", s.rfid.hop_s, "s per channel when hopping")
+      .add("silences", s.rfid.silences, "'t0 t1; ...': no reads from t0 to t1 s after the start (the reader silent)");
   out.push_back(r);
 
   core::IniSection t("tags");
@@ -107,7 +115,10 @@ std::vector<core::IniSection> sections_of(Scenario& s) {
       .add("reference_every", s.tags.reference_every, "every Nth tag of the rows is a reference tag (0: none)")
       .add("reference_rows", s.tags.reference_rows, "like rows, every tag a reference tag")
       .add("references", s.tags.references, "'x y z; ...' further reference tags")
-      .add("epc_prefix", s.tags.epc_prefix, "hex prefix of generated EPCs");
+      .add("epc_prefix", s.tags.epc_prefix, "hex prefix of generated EPCs")
+      .add("moved", s.tags.moved,
+           "'n dx dy; ...': tag n (1-based, in the order of the written tags.csv) stands (dx, dy) m from where "
+           "tags.csv says: moved after its survey");
   out.push_back(t);
   return out;
 }
@@ -176,8 +187,13 @@ void Scenario::validate(const std::string& src) const {
   positive("world] width", world.width);
   positive("world] height", world.height);
   positive("world] resolution", world.resolution);
-  if (world.width / world.resolution * world.height / world.resolution > 4e8)
-    bad("world] resolution", "the grid would exceed 400 million cells");
+  if (world.map.empty()) {
+    const double cells = std::ceil(world.width / world.resolution) * std::ceil(world.height / world.resolution);
+    if (cells > io::kDefaultMaxMapCells)
+      bad("world] resolution", "the grid would have " + std::to_string(static_cast<long long>(cells)) +
+                                   " cells, more than the limit of " +
+                                   std::to_string(static_cast<long long>(io::kDefaultMaxMapCells)));
+  }
   rows("world] obstacles", world.obstacles, 4);
   static const std::vector<std::string> kPaths{"straight", "aller_retour", "pi", "circle", "slalom", "waypoints"};
   if (std::find(kPaths.begin(), kPaths.end(), path.type) == kPaths.end())
@@ -200,11 +216,24 @@ void Scenario::validate(const std::string& src) const {
   rows("path] kidnap", path.kidnap, 4);
   for (const auto& k : parse_rows(path.kidnap, 4))
     if (!(k[0] > 0.0)) bad("path] kidnap", "the time must be positive (seconds after the start)");
+  const auto spans = [&](const char* sk, const std::string& text, std::size_t width, std::size_t max_width) {
+    rows(sk, text, width, max_width);
+    for (const auto& r : parse_rows(text, width, max_width))
+      if (!(r[0] >= 0.0 && r[1] > r[0])) bad(sk, "a span needs 0 <= t0 < t1");
+  };
   positive("odometry] rate_hz", odometry.rate_hz);
   positive("odometry] wheel_base", odometry.wheel_base);
   non_negative("odometry] sigma_left", odometry.sigma_left);
   non_negative("odometry] sigma_right", odometry.sigma_right);
   rows("odometry] slips", odometry.slips, 4, 5);
+  spans("odometry] freezes", odometry.freezes, 2, 2);
+  rows("odometry] jumps", odometry.jumps, 3);
+  for (const auto& j : parse_rows(odometry.jumps, 3))
+    if (!(j[0] > 0.0)) bad("odometry] jumps", "the time must be positive (seconds after the start)");
+  spans("rfid] silences", rfid.silences, 2, 2);
+  rows("tags] moved", tags.moved, 3);
+  for (const auto& m : parse_rows(tags.moved, 3))
+    if (!(m[0] >= 1.0 && m[0] == std::floor(m[0]))) bad("tags] moved", "n must be a whole number >= 1");
   if (lidar.enabled) {
     if (lidar.rays < 2) bad("lidar] rays", "must be at least 2");
     if (!(lidar.fov > 0.0 && lidar.fov <= 2 * M_PI + 1e-9)) bad("lidar] fov_deg", "must be in (0, 360]");
@@ -212,11 +241,6 @@ void Scenario::validate(const std::string& src) const {
     non_negative("lidar] sigma", lidar.sigma);
     positive("lidar] rate_hz", lidar.rate_hz);
   }
-  const auto spans = [&](const char* sk, const std::string& text, std::size_t width, std::size_t max_width) {
-    rows(sk, text, width, max_width);
-    for (const auto& r : parse_rows(text, width, max_width))
-      if (!(r[0] >= 0.0 && r[1] > r[0])) bad(sk, "a span needs 0 <= t0 < t1");
-  };
   spans("lidar] outages", lidar.outages, 2, 2);
   positive("people] radius", people.radius);
   non_negative("people] speed", people.speed);

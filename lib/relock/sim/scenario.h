@@ -47,6 +47,8 @@ struct OdometrySection {
   double sigma_left = 0.002;   // m per sample, additive Gaussian
   double sigma_right = 0.002;
   std::string slips;           // "x y length bias [both]; ...": the right wheel (both wheels when both = 1) reads (1 + bias) x its travel
+  std::string freezes;         // "t0 t1; ...": from t0 to t1 s after the start the odometry repeats its last pose (a stuck driver)
+  std::string jumps;           // "t dx dy; ...": at t s the reported pose jumps by (dx, dy) m in the robot's frame, and stays moved
 };
 
 /// [lidar]
@@ -89,6 +91,7 @@ struct RfidSection {
   double freq_hz = 866.9e6;
   std::vector<std::string> channels; // Hz; several: the reader hops
   double hop_s = 0.2;
+  std::string silences;              // "t0 t1; ...": no reads from t0 to t1 s after the start (the reader silent)
 };
 
 /// [tags]
@@ -99,6 +102,7 @@ struct TagsSection {
   std::string reference_rows;   // like rows, all reference tags
   std::string references;       // "x y z; ..." further reference tags
   std::string epc_prefix = "E28011606000";
+  std::string moved;            // "n dx dy; ...": tag n (1-based, in tags.csv order) stands (dx, dy) m from where tags.csv surveys it
 };
 
 /// A simulation scenario (`relock simulate SCENARIO.ini`): every parameter of

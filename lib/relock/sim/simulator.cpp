@@ -10,7 +10,9 @@
 #include <set>
 
 #include "relock/core/error.h"
+#include "relock/core/files.h"
 #include "relock/core/ini_section.h"
+#include "relock/core/interrupt.h"
 #include "relock/io/antennas_ini.h"
 #include "relock/io/csv_recording.h"
 #include "relock/io/map_loader.h"
@@ -265,6 +267,8 @@ std::vector<core::OdometrySample> simulate_odometry(const Scenario& s, const cor
   for (const auto& r : parse_rows(o.slips, 4, 5)) slips.push_back({r[0], r[1], r[2], r[3], r.size() > 4 && r[4] != 0});
   double slip_left = 0.0, slip_bias = 0.0;
   bool slip_both = false;
+  const auto freezes = parse_rows(o.freezes, 2);
+  auto jumps = parse_rows(o.jumps, 3);
 
   std::vector<core::OdometrySample> odo;
   const double t0 = truth.start_time(), t1 = truth.end_time();
@@ -272,6 +276,7 @@ std::vector<core::OdometrySample> simulate_odometry(const Scenario& s, const cor
   for (std::size_t k = 0;; ++k) {
     const double t = t0 + k / o.rate_hz;
     if (t > t1 + 1e-9) break;
+    throw_if_interrupted();
     const core::Pose2D p = *motion.interpolate(std::min(t, t1)), here = *truth.interpolate(std::min(t, t1));
     ground_truth.push_back({t, here});
     core::OdometrySample smp;
@@ -299,7 +304,17 @@ std::vector<core::OdometrySample> simulate_odometry(const Scenario& s, const cor
       }
       smp.d_left = d_left + (o.sigma_left > 0 ? nl(rng) : 0.0);
       smp.d_right = d_right + (o.sigma_right > 0 ? nr(rng) : 0.0);
+      const double since_start = t - t0;
+      if (std::any_of(freezes.begin(), freezes.end(),
+                      [&](const auto& f) { return since_start >= f[0] && since_start < f[1]; })) {
+        smp.d_left = smp.d_right = 0.0;  // frozen: the driver repeats its last pose
+      }
       measured = core::integrate_wheels(measured, smp.d_left, smp.d_right, o.wheel_base);
+      for (auto& j : jumps)
+        if (!std::isnan(j[0]) && since_start >= j[0]) {
+          measured = core::compose(measured, {j[1], j[2], 0.0});  // the reported pose jumps, the wheels do not
+          j[0] = NAN;
+        }
     }
     smp.pose = measured;
     odo.push_back(smp);
@@ -332,6 +347,7 @@ std::vector<io::ScanRow> simulate_lidar(const Scenario& s, const core::Trajector
   for (std::size_t j = 0;; ++j) {
     const double t = truth.start_time() + 0.013 + j * dt;  // its own clock phase
     if (t > truth.end_time()) break;
+    throw_if_interrupted();
     if (j > 0) crowd.step(dt);
     const core::Pose2D p = *truth.interpolate(t);
     const double since_start = t - truth.start_time();
@@ -392,9 +408,15 @@ std::vector<core::RfidRead> simulate_rfid(const Scenario& s, const core::Traject
   };
   std::vector<Candidate> in_range;
   const double slot_s = r.round_s / r.aloha_slots;
+  const auto silences = parse_rows(r.silences, 2);
+  const auto silent = [&](double when) {
+    const double since_start = when - truth.start_time();
+    return std::any_of(silences.begin(), silences.end(), [&](const auto& s) { return since_start >= s[0] && since_start < s[1]; });
+  };
   double t = truth.start_time() + 0.007;
   for (std::size_t round = 0;; ++round) {
     if (t + r.round_s > truth.end_time()) break;
+    throw_if_interrupted();
     const std::size_t ai = round % mounts.size();
     const auto& m = mounts[ai];
     const std::size_t ch = static_cast<std::size_t>(std::floor((t - truth.start_time()) / r.hop_s)) % channels.size();
@@ -433,7 +455,7 @@ std::vector<core::RfidRead> simulate_rfid(const Scenario& s, const core::Traject
       const auto& tag = tags.tags()[cand.tag];
       core::RfidRead read;
       read.t = t + (slot + 0.5) * slot_s;
-      if (read.t > truth.end_time()) continue;
+      if (read.t > truth.end_time() || silent(read.t)) continue;
       // The reply comes from where the antenna is at its slot, not at the round's start.
       double rx, ry, ryaw;
       antenna_at(read.t, rx, ry, ryaw);
@@ -486,6 +508,23 @@ void draw_preview(const Scenario& s, const Grid& grid, const core::Trajectory& t
   canvas.save_png(path);
 }
 
+// The tags where they stand: those of [tags] moved are not where the survey
+// (the written tags.csv) says.
+core::TagMap moved_after_survey(const core::TagMap& surveyed, const std::string& moved, const std::string& src) {
+  std::vector<core::Tag> all = surveyed.tags();
+  for (const auto& m : parse_rows(moved, 3)) {
+    const auto n = static_cast<std::size_t>(m[0]);
+    if (n > all.size() || !all[n - 1].has_xy())
+      throw Error(src + ": [tags] moved: no tag " + std::to_string(n) + " with a position (" +
+                  std::to_string(all.size()) + " tags)");
+    *all[n - 1].x += m[1];
+    *all[n - 1].y += m[2];
+  }
+  core::TagMap out;
+  for (auto& t : all) out.add(std::move(t));
+  return out;
+}
+
 }  // namespace
 
 SimulationOutput simulate(const Scenario& s, const std::string& out_dir,
@@ -494,6 +533,10 @@ SimulationOutput simulate(const Scenario& s, const std::string& out_dir,
     if (log) log(m);
   };
   const std::string src = "scenario " + s.scenario.name;
+  // Every file is written into a staging folder beside the targets and moved
+  // into place at the end, the rawlog last: an interrupted simulation leaves
+  // no rawlog that looks complete, nor one beside another run's ground truth.
+  StagedFiles staged(out_dir, s.scenario.name, s.scenario.name + ".rawlog");
   auto grid = build_world(s.world);
   const core::TagMap tags = build_tags(s.tags);
   check_tags_in_world(tags, *grid, src);
@@ -514,38 +557,39 @@ SimulationOutput simulate(const Scenario& s, const std::string& out_dir,
   say("lidar: " + std::to_string(rec.scans.size()) + " scans");
   rec.antennas = antenna_mounts(s.rfid);
   const Room room{grid->getXMin(), grid->getYMin(), grid->getXMax(), grid->getYMax()};
-  rec.reads = simulate_rfid(s, truth, tags, rec.antennas, room);
+  rec.reads = simulate_rfid(s, truth, moved_after_survey(tags, s.tags.moved, src), rec.antennas, room);
   say("rfid: " + std::to_string(rec.reads.size()) + " reads");
 
-  namespace fs = std::filesystem;
-  fs::create_directories(out_dir);
-  const std::string base = (fs::path(out_dir) / s.scenario.name).string();
+  const std::string& name = s.scenario.name;
   SimulationOutput out;
-  out.rawlog = base + ".rawlog";
-  out.ground_truth = base + ".gt.tum";
-  out.tags = base + ".tags.csv";
-  out.antennas = base + ".antennas.ini";
+  out.rawlog = staged.target(name + ".rawlog");
+  out.ground_truth = staged.target(name + ".gt.tum");
+  out.tags = staged.target(name + ".tags.csv");
+  out.antennas = staged.target(name + ".antennas.ini");
   // MRPT's gridmap format cannot hold a world map whose origin is not on
   // whole cells (a ROS map's): its reader would move it. The PNG + YAML
   // hold any origin.
-  if (io::origin_on_whole_cells(*grid)) out.gridmap = base + ".gridmap.gz";
-  out.map_png = base + ".png";
-  out.scenario = base + ".scenario.ini";
-  out.preview = base + ".preview.png";
-  io::write_rawlog(rec, out.rawlog,
+  if (io::origin_on_whole_cells(*grid)) out.gridmap = staged.target(name + ".gridmap.gz");
+  out.map_png = staged.target(name + ".png");
+  out.scenario = staged.target(name + ".scenario.ini");
+  out.preview = staged.target(name + ".preview.png");
+  io::write_rawlog(rec, staged.path(name + ".rawlog"),
                    s.scenario.format == "observations" ? io::RawlogFormat::kObservationsOnly
                                                        : io::RawlogFormat::kActionsObservations,
                    0.05, 9);
-  io::write_tum(out.ground_truth, ground_truth);
-  io::write_tags_csv(out.tags, tags);
-  io::write_antennas_ini(out.antennas, rec.antennas);
+  io::write_tum(staged.path(name + ".gt.tum"), ground_truth);
+  io::write_tags_csv(staged.path(name + ".tags.csv"), tags);
+  io::write_antennas_ini(staged.path(name + ".antennas.ini"), rec.antennas);
   if (!out.gridmap.empty())
-    io::save_gridmap(out.gridmap, *grid);
+    io::save_gridmap(staged.path(name + ".gridmap.gz"), *grid);
   else
-    say("map: origin not on whole cells, so no .gridmap.gz (MRPT would read it moved); the map is " + base + ".yaml");
-  io::save_map_image(out.map_png, *grid, true);
-  s.save(out.scenario);
-  draw_preview(s, *grid, truth, tags, rec.antennas, crowds, out.preview);
+    say("map: origin not on whole cells, so no .gridmap.gz (MRPT would read it moved); the map is " +
+        staged.target(name + ".yaml"));
+  io::save_map_image(staged.path(name + ".png"), *grid, true);
+  s.save(staged.path(name + ".scenario.ini"));
+  draw_preview(s, *grid, truth, tags, rec.antennas, crowds, staged.path(name + ".preview.png"));
+  throw_if_interrupted();
+  staged.commit();
 
   out.odometry_samples = rec.odometry.size();
   out.scans = rec.scans.size();

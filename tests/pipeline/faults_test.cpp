@@ -1,0 +1,135 @@
+// Faults during a run, from simulated lab_desks recordings: the lidar out
+// for 30 s, the RFID reader silent for 30 s, the odometry frozen for 5 s or
+// jumping 1 m. The run goes on with every tracker, and summary.json's
+// "recording" says what happened, where the simulator put it.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "relock/pipeline/run.h"
+#include "relock/sim/scenario.h"
+#include "relock/sim/simulator.h"
+#include "test_util.h"
+
+namespace relock::pipeline {
+namespace {
+using Json = nlohmann::json;
+
+const std::string kScenario = RELOCK_SOURCE_DIR "/config/lab_desks.ini";
+const std::string kRunConfig = RELOCK_SOURCE_DIR "/config/lab_desks_run.ini";
+
+// lab_desks simulated with `faults`, then run with `trackers`; its summary.
+// The pass is cut to 7 m (88 s at 8 cm/s) to keep the test short.
+Json run_with_faults(const std::string& name, std::vector<std::string> faults, const std::string& trackers) {
+  const std::string d = test::temp_dir("faults_" + name);
+  faults.push_back("path.length=7");
+  const sim::Scenario s = sim::Scenario::load(kScenario, faults);
+  sim::simulate(s, d);
+  const RunOptions o = RunOptions::load(
+      kRunConfig, {"input.rawlog=" + d + "/lab_desks.rawlog", "input.tags=" + d + "/lab_desks.tags.csv",
+                   "input.ground_truth=" + d + "/lab_desks.gt.tum", "trackers.enabled=" + trackers});
+  run(o, d + "/out");
+  std::ifstream f(d + "/out/summary.json");
+  return Json::parse(f);
+}
+
+// Every tracker of the run went on to the end of the recording.
+void expect_every_tracker_went_on(const Json& s, const std::string& trackers) {
+  std::istringstream names(trackers);
+  for (std::string t; names >> t;) {
+    ASSERT_TRUE(s["trackers"][t].is_object()) << t;
+    EXPECT_GE(s["trackers"][t]["coverage"].get<double>(), 0.95) << t;
+  }
+}
+
+const std::string kAll = "odometry lidar rfid isar fused";
+
+// The lidar out from 20 s to 50 s: one gap, bounded by the scans on either
+// side (5 Hz: within 0.2 s of the outage), and nothing else silent.
+TEST(Faults, LidarMissingFor30s) {
+  const Json s = run_with_faults("lidar", {"lidar.outages=20 50"}, kAll);
+  const Json& lidar = s["recording"]["lidar"];
+  ASSERT_EQ(lidar["n_gaps"], 1) << lidar.dump(1);
+  EXPECT_NEAR(lidar["gaps"][0]["from_s"].get<double>(), 20.0, 0.2 + 0.02);
+  EXPECT_NEAR(lidar["gaps"][0]["to_s"].get<double>(), 50.0, 0.2 + 0.02);
+  EXPECT_EQ(s["recording"]["odometry"]["n_gaps"], 0);
+  EXPECT_EQ(s["recording"]["odometry"]["n_jumps_removed"], 0);
+  expect_every_tracker_went_on(s, kAll);
+}
+
+// The reader silent from 20 s to 50 s: one RFID gap; the RFID tracker's
+// segments in the silence are rejected for too few reference reads.
+TEST(Faults, RfidSilentFor30s) {
+  const Json s = run_with_faults("rfid", {"rfid.silences=20 50"}, kAll);
+  const Json& rfid = s["recording"]["rfid"];
+  ASSERT_EQ(rfid["n_gaps"], 1) << rfid.dump(1);
+  // Reads come every few ms with tags on both sides of the corridor.
+  EXPECT_NEAR(rfid["gaps"][0]["from_s"].get<double>(), 20.0, 0.1);
+  EXPECT_NEAR(rfid["gaps"][0]["to_s"].get<double>(), 50.0, 0.1);
+  EXPECT_EQ(s["recording"]["lidar"]["n_gaps"], 0);
+  EXPECT_GT(s["trackers"]["rfid"]["segments"]["rejected"].get<int>(), 0);
+  expect_every_tracker_went_on(s, kAll);
+}
+
+// The odometry repeats its pose from 30 s to 35 s (20 Hz): one still span,
+// from the last moving sample to the first one after the freeze.
+TEST(Faults, OdometryFrozenFor5s) {
+  const Json s = run_with_faults("freeze", {"odometry.freezes=30 35"}, kAll);
+  const Json& odo = s["recording"]["odometry"];
+  ASSERT_EQ(odo["n_still_spans"], 1) << odo.dump(1);
+  EXPECT_NEAR(odo["still_spans"][0]["from_s"].get<double>(), 30.0, 0.05 + 1e-6);
+  EXPECT_NEAR(odo["still_spans"][0]["to_s"].get<double>(), 35.0, 0.05 + 1e-6);
+  EXPECT_EQ(odo["n_jumps_removed"], 0);
+  expect_every_tracker_went_on(s, kAll);
+}
+
+// The odometry jumps 1 m sideways at 40 s: detected, counted and taken out,
+// so that dead reckoning ends where it ends without the jump (the same
+// wheel noise, the same seed), within what replacing the jump sample's
+// translation by the step before costs: the two steps differ by the wheel
+// noise, 2 mm per wheel, 3 mm together, 1 cm at 3 sigma.
+TEST(Faults, OdometryJumping1m) {
+  const Json jumped = run_with_faults("jump", {"odometry.jumps=40 0 1.0"}, "odometry");
+  const Json clean = run_with_faults("nojump", {}, "odometry");
+  const Json& odo = jumped["recording"]["odometry"];
+  ASSERT_EQ(odo["n_jumps_removed"], 1) << odo.dump(1);
+  EXPECT_NEAR(odo["jumps_removed"][0]["at_s"].get<double>(), 40.0, 0.05 + 1e-6);
+  EXPECT_NEAR(odo["jumps_removed"][0]["step_m"].get<double>(), 1.0, 0.01);
+  EXPECT_EQ(clean["recording"]["odometry"]["n_jumps_removed"], 0);
+  const double with_jump = jumped["trackers"]["odometry"]["final_error_m"].get<double>();
+  const double without = clean["trackers"]["odometry"]["final_error_m"].get<double>();
+  EXPECT_NEAR(with_jump, without, 0.01) << "the 1 m jump is not in the odometry track";
+}
+
+// Every tracker goes on through a jump too, and with the jump removed no
+// reference tag disagrees with its neighbours: none is left out of the
+// correction of the map-based trajectories.
+TEST(Faults, EveryTrackerGoesOnThroughAJump) {
+  const Json s = run_with_faults("jump_all", {"odometry.jumps=40 0 1.0"}, kAll);
+  EXPECT_EQ(s["recording"]["odometry"]["n_jumps_removed"], 1);
+  expect_every_tracker_went_on(s, kAll);
+  for (const char* t : {"lidar", "fused"}) EXPECT_EQ(s["tags"][t]["corrected"]["n_references_rejected"], 0) << t;
+}
+
+// Reference tag 7 (4.0, 1.8) stands 1 m from its survey: from every
+// trajectory that locates it, the correction leaves it out (its error is
+// 1 m off its neighbours', smooth drift is not), and says so.
+TEST(Faults, AReferenceTagMovedAfterItsSurvey) {
+  const Json s = run_with_faults("moved", {"tags.moved=7 0 -1.0"}, kAll);
+  const std::string moved = "E28011606000000000000007";
+  expect_every_tracker_went_on(s, kAll);
+  for (const char* t : {"lidar", "fused"}) {
+    const Json& c = s["tags"][t]["corrected"];
+    ASSERT_TRUE(c.is_object()) << t;
+    ASSERT_EQ(c["n_references_rejected"], 1) << t << c.dump(1);
+    EXPECT_EQ(c["references_rejected"][0]["epc"], moved) << t;
+    // Its error against the survey is the 1 m move, give or take the tag
+    // fit and the trajectory's error at it (centimetres).
+    EXPECT_NEAR(c["references_rejected"][0]["residual_m"].get<double>(), 1.0, 0.15) << t;
+  }
+}
+
+}  // namespace
+}  // namespace relock::pipeline

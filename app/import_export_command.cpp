@@ -96,10 +96,7 @@ int import_command(const Args& args) {
   if (scans.isSet()) rec.scans = io::read_scans_csv(scans.getValue());
   if (antennas.isSet()) rec.antennas = io::read_antennas_ini(antennas.getValue());
   if (lidar.isSet()) rec.lidar = io::read_lidar_ini(lidar.getValue());
-  for (const auto& r : rec.reads)
-    if (!rec.antennas.empty() && !core::find_antenna(rec.antennas, r.antenna))
-      throw Error(reads.getValue() + ": antenna port " + std::to_string(r.antenna) + " is not in " +
-                  antennas.getValue());
+  if (!rec.antennas.empty()) core::require_known_ports(rec.reads, rec.antennas, reads.getValue(), antennas.getValue());
   const auto format = actions.getValue() ? io::RawlogFormat::kActionsObservations : io::RawlogFormat::kObservationsOnly;
   const auto written = io::write_rawlog(rec, out.getValue(), format, 0.05, 1, action_options, note);
   std::printf("wrote %s: %zu odometry samples, %zu scans, %zu RFID reads\n", out.getValue().c_str(),

@@ -77,8 +77,10 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::string msg = relock::concise_message(e);
     while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+    // One printable line: a corrupt file's bytes (a garbage class name) can be in the message.
     for (auto& ch : msg)
-      if (ch == '\n') ch = ' ';
+      if (ch == '\n' || ch == '\t') ch = ' ';
+      else if (static_cast<unsigned char>(ch) < 0x20 || static_cast<unsigned char>(ch) >= 0x7f) ch = '?';
     std::fprintf(stderr, "error: %s\n", msg.c_str());
     return 1;
   }

@@ -27,6 +27,14 @@ int map_command(const Args& args) {
   TCLAP::ValueArg<double> res("", "resolution", "cell size, m", false, 0.05, "m", cmd);
   TCLAP::ValueArg<double> range("", "max-range", "rays longer than this are left out, m", false, 30.0, "m", cmd);
   if (!parse(cmd, args)) return 0;
+  if (!(res.getValue() > 0.0)) throw Error("--resolution must be positive (is " + std::to_string(res.getValue()) + ")");
+  if (!(range.getValue() > 0.0)) throw Error("--max-range must be positive (is " + std::to_string(range.getValue()) + ")");
+  // One scan alone reaches max-range on every side: a grid finer than the
+  // cell limit allows would be allocated by MRPT while mapping.
+  const double cells_per_side = 2.0 * range.getValue() / res.getValue();
+  io::check_map_cells("--resolution " + std::to_string(res.getValue()) + " with --max-range " +
+                          std::to_string(range.getValue()) + ": the area of one scan",
+                      cells_per_side, cells_per_side, io::kDefaultMaxMapCells, "of relock's maps");
   const std::string stem = strip_suffixes(out.getValue(), {".gz", ".gridmap"});
   if (stem + ".gridmap.gz" != out.getValue()) throw Error("--out must end in .gridmap.gz (is '" + out.getValue() + "')");
   // The grid, its picture, YAML and trajectory are staged beside the target

@@ -19,10 +19,10 @@ int run_command(const Args& args) {
   TCLAP::ValueArg<std::string> out("", "out", "the folder to write (replaced when complete)", false, "relock_out", "DIR", cmd);
   TCLAP::MultiArg<std::string> set("", "set", "override a key, e.g. --set filter.particles=1000", false, "Section.key=value", cmd);
   TCLAP::SwitchArg quiet("q", "quiet", "no progress bar and no closing line (warnings and errors still go to stderr)", cmd);
-  TCLAP::ValueArg<unsigned> seed("", "seed", "seed of the filters' random draws (default: [filter] seed)", false, 1, "N", cmd);
+  TCLAP::ValueArg<std::string> seed("", "seed", "seed of the filters' random draws (default: [filter] seed)", false, "", "N", cmd);
   if (!parse(cmd, args)) return 0;
   std::vector<std::string> overrides = set.getValue();
-  if (seed.isSet()) overrides.push_back("filter.seed=" + std::to_string(seed.getValue()));
+  if (seed.isSet()) overrides.push_back("filter.seed=" + seed.getValue());
   const auto options = pipeline::RunOptions::load(file.getValue(), overrides);
   ProgressBar bar(quiet.getValue());
   pipeline::RunCallbacks cb;

@@ -16,12 +16,12 @@ int simulate_command(const Args& args) {
       ' ', RELOCK_VERSION);
   TCLAP::UnlabeledValueArg<std::string> file("scenario", "the scenario (.ini)", true, "", "SCENARIO.ini", cmd);
   TCLAP::ValueArg<std::string> out("", "out", "the folder to write into", true, "", "DIR", cmd);
-  TCLAP::ValueArg<unsigned> seed("", "seed", "seed of every random draw (default: [scenario] seed)", false, 1, "N", cmd);
+  TCLAP::ValueArg<std::string> seed("", "seed", "seed of every random draw (default: [scenario] seed)", false, "", "N", cmd);
   TCLAP::MultiArg<std::string> set("", "set", "override a key, e.g. --set path.speed=0.2", false, "Section.key=value", cmd);
   TCLAP::SwitchArg quiet("q", "quiet", "print nothing but errors", cmd);
   if (!parse(cmd, args)) return 0;
   std::vector<std::string> overrides = set.getValue();
-  if (seed.isSet()) overrides.push_back("scenario.seed=" + std::to_string(seed.getValue()));
+  if (seed.isSet()) overrides.push_back("scenario.seed=" + seed.getValue());
   const sim::Scenario scenario = sim::Scenario::load(file.getValue(), overrides);
   const auto log = [&](const std::string& m) {
     if (!quiet.getValue()) std::printf("simulate: %s\n", m.c_str()), std::fflush(stdout);

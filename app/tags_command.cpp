@@ -5,6 +5,7 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "relock/core/error.h"
 #include "relock/eval/statistics.h"
 #include "relock/io/antennas_ini.h"
 #include "relock/io/reads_csv.h"
@@ -34,15 +35,19 @@ int tags_command(const Args& args) {
   TCLAP::ValueArg<double> spacing("", "grid", "holographic: cell spacing in m", false, 0.01, "m", cmd);
   TCLAP::ValueArg<std::string> out("", "out", "the estimates (CSV)", true, "", "estimates.csv", cmd);
   if (!parse(cmd, args)) return 0;
+  if (!(spacing.getValue() > 0.0)) throw Error("--grid must be a positive cell spacing (is " + std::to_string(spacing.getValue()) + ")");
 
   rfid::TagLocalizationOptions o;
   o.method = rfid::parse_tag_method(method.getValue());
   o.holographic.spacing = spacing.getValue();
   const auto r = io::read_reads_csv(reads.getValue());
+  if (r.empty()) throw Error(reads.getValue() + ": no reads: nothing to localize");
   const auto t = io::read_tum(traj.getValue());
   const auto tm = io::read_tags_csv(tags.getValue());
   core::AntennaMounts mounts{core::AntennaMount{1, 0, 0, 0, M_PI / 2, 100 * M_PI / 180}};
   if (antennas.isSet()) mounts = io::read_antennas_ini(antennas.getValue());
+  core::require_known_ports(r, mounts, reads.getValue(),
+                            antennas.isSet() ? antennas.getValue() : "the default mount (port 1; give --antennas)");
   const bool tty = isatty(fileno(stdout));
   const auto results = rfid::locate_tags(r, t, mounts, tm, o, [&](std::size_t done, std::size_t total) {
     if (tty) std::printf("\rtags: %zu / %zu", done, total), std::fflush(stdout);

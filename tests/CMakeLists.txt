@@ -32,6 +32,7 @@ add_executable(relock_tests
   tracking/fused_tracker_test.cpp
   app/cli_test.cpp
   app/interrupt_test.cpp
+  app/robustness_test.cpp
 )
 target_include_directories(relock_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(relock_tests PRIVATE relock::relock GTest::gtest_main nlohmann_json::nlohmann_json ${OpenCV_LIBS})

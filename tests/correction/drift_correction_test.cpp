@@ -55,6 +55,33 @@ TEST(DriftCorrection, AConstantOffsetIsRemovedByBoth) {
   EXPECT_LT(c->leave_one_out->local_m, 1e-9);
 }
 
+// Reference R3 (x = 6) stands 1 m from its survey: its error is 1 m off
+// the smooth drift of the others, so it is left out, and the targets are
+// corrected as if it were not there.
+TEST(DriftCorrection, AMovedReferenceIsLeftOutNotAveragedIn) {
+  const auto drift = [](double x) { return Eigen::Vector3d(0.02 * x, 0.0, 0.0); };
+  Field f = field(drift);
+  const Field clean = field(drift);
+  for (auto& r : f.results)
+    if (r.tag.epc == "R3") *r.tag.y += 1.0;  // surveyed 1 m off where it stands
+  const auto c = correct_drift(f.results, f.path, CorrectionOptions{});
+  ASSERT_TRUE(c);
+  ASSERT_EQ(c->rejected.size(), 1u);
+  EXPECT_EQ(c->rejected[0].reference.epc, "R3");
+  EXPECT_NEAR(c->rejected[0].residual_m, 1.0, 0.05);  // 1 m, less what the others' drift predicts wrongly there
+  EXPECT_EQ(c->references.size(), 5u);
+  // Without R3 the local correction is what it is on the clean field less that reference.
+  Field without = clean;
+  without.results.erase(without.results.begin() + 3);
+  const auto w = correct_drift(without.results, without.path, CorrectionOptions{});
+  ASSERT_TRUE(w);
+  EXPECT_NEAR(mean_target_error(f, c->local_corrected), mean_target_error(without, w->local_corrected), 1e-12);
+  // The clean field keeps every reference.
+  const auto k = correct_drift(clean.results, clean.path, CorrectionOptions{});
+  ASSERT_TRUE(k);
+  EXPECT_TRUE(k->rejected.empty());
+}
+
 TEST(DriftCorrection, ADriftAlongThePathIsRemovedLocallyNotByTheMean) {
   // 2 cm of x error per metre travelled: the mean leaves up to 10 cm.
   const Field f = field([](double x) { return Eigen::Vector3d(0.02 * x, 0.0, 0.0); });

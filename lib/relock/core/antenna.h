@@ -1,7 +1,10 @@
 #pragma once
 
 #include <cmath>
+#include <string>
 #include <vector>
+
+#include "relock/core/rfid_read.h"
 
 namespace relock::core {
 
@@ -19,5 +22,11 @@ using AntennaMounts = std::vector<AntennaMount>;
 
 /// The mount of a port, or nullptr.
 const AntennaMount* find_antenna(const AntennaMounts& mounts, int port);
+
+/// Throws relock::Error "<reads_source>: antenna port N is not in <mounts_source>"
+/// for the first read from a port that `mounts` does not describe: its reads
+/// could not be placed, and would be dropped without a word.
+void require_known_ports(const std::vector<RfidRead>& reads, const AntennaMounts& mounts,
+                         const std::string& reads_source, const std::string& mounts_source);
 
 }  // namespace relock::core

@@ -14,6 +14,9 @@ void require_readable_file(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) throw Error(path + ": no such file");
   if (std::filesystem::is_directory(path, ec)) throw Error(path + ": is a directory, not a file");
+  // Opening a FIFO without a writer would block for ever; a device may never end.
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw Error(path + ": not a regular file (a FIFO, a device or a socket)");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");
 }

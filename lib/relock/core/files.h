@@ -60,7 +60,8 @@ class StagedFiles {
   bool committed_ = false;
 };
 
-/// Throws relock::Error "path: cannot read (reason)" unless path is a readable regular file.
+/// Throws relock::Error "path: cannot read (reason)" unless path is a readable
+/// regular file: a FIFO, device or socket is refused before it is opened.
 void require_readable_file(const std::string& path);
 
 /// `path` without the endings in `suffixes`, removed in turn from the back

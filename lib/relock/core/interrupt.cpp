@@ -10,7 +10,17 @@ namespace {
 std::atomic<int> requested{0};
 static_assert(std::atomic<int>::is_always_lock_free, "a signal handler may only touch a lock-free atomic");
 
-extern "C" void on_stop_signal(int signal_number) { request_interrupt(signal_number); }
+// The first signal asks the loops to stop; a second one, if the process
+// has not stopped (a call blocked in the kernel), ends it the default way.
+// Both branches are async-signal-safe.
+extern "C" void on_stop_signal(int signal_number) {
+  if (interrupt_requested() != 0) {
+    std::signal(signal_number, SIG_DFL);
+    std::raise(signal_number);
+    return;
+  }
+  request_interrupt(signal_number);
+}
 
 }  // namespace
 

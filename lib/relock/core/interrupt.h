@@ -30,7 +30,9 @@ int interrupt_requested() noexcept;
 void throw_if_interrupted();
 
 /// Installs handlers for SIGINT and SIGTERM that call request_interrupt (and
-/// nothing else). For programs: the library never installs them itself.
+/// nothing else); a second signal ends the process the default way (for a
+/// call blocked in the kernel). For programs: the library never installs
+/// them itself.
 void install_interrupt_handlers();
 
 }  // namespace relock

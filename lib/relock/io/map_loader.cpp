@@ -240,12 +240,13 @@ LoadedMap load_occupancy_grid(const std::string& path, const ImageMapOptions& im
   throw Error(path + ": unknown map type (expected .gridmap[.gz], .simplemap[.gz], .yaml or an image)");
 }
 
-void check_map_cells(const std::string& source, double size_x, double size_y, double max_cells) {
+void check_map_cells(const std::string& source, double size_x, double size_y, double max_cells,
+                     const std::string& limit_name) {
   const double cells = size_x * size_y;
   if (cells <= max_cells) return;
   std::ostringstream msg;
   msg << source << ": the map has " << std::setprecision(12) << size_x << " x " << size_y << " = " << cells
-      << " cells, more than the limit of " << max_cells << " ([input] max_map_cells)";
+      << " cells, more than the limit of " << max_cells << " (" << limit_name << ")";
   throw Error(msg.str());
 }
 

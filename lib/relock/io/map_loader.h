@@ -49,8 +49,9 @@ constexpr double kMaxCellPlacementError = 1e-4;
 LoadedMap load_occupancy_grid(const std::string& path, const ImageMapOptions& image = {});
 
 /// Throws relock::Error "<source>: the map has W x H = N cells, more than
-/// the limit of M ([input] max_map_cells)" when W x H > max_cells.
-void check_map_cells(const std::string& source, double size_x, double size_y, double max_cells);
+/// the limit of M (<limit_name>)" when W x H > max_cells.
+void check_map_cells(const std::string& source, double size_x, double size_y, double max_cells,
+                     const std::string& limit_name = "[input] max_map_cells");
 
 /// A grid of `size_x` x `size_y` cells of `resolution`, filled with
 /// `p_free`, whose lower-left corner is at (x_min, y_min) exactly.

@@ -40,6 +40,10 @@ std::vector<ScanRow> read_scans_csv(const std::string& path) {
     if (std::abs(s.angle_step) * (s.ranges.size() - 1) > 2.0 * M_PI + 1e-6)
       csv.fail("the rays span more than 360 degrees");
     if (!scans.empty() && s.t < scans.back().t) csv.fail("time goes backwards");
+    // One file is one lidar: a row with another ray count is a cut line (or another sensor).
+    if (!scans.empty() && s.ranges.size() != scans.front().ranges.size())
+      csv.fail(std::to_string(s.ranges.size()) + " rays where the first row has " +
+               std::to_string(scans.front().ranges.size()) + " (a cut row, or two lidars in one file)");
     scans.push_back(std::move(s));
   }
   return scans;

@@ -9,6 +9,7 @@
 #include "progress_bar.h"
 #include "relock/core/error.h"
 #include "relock/core/files.h"
+#include "relock/core/interrupt.h"
 #include "relock/io/map_loader.h"
 #include "relock/io/tum.h"
 #include "relock/lidar/map_builder.h"
@@ -44,16 +45,31 @@ int map_command(const Args& args) {
   if (res.isSet()) overrides.push_back("map.resolution=" + std::to_string(res.getValue()));
   if (range.isSet()) overrides.push_back("map.max_range=" + std::to_string(range.getValue()));
   const auto options = lidar::load_map_options(config.getValue(), overrides);
+  if (!(options.resolution > 0.0)) throw Error("--resolution must be positive (is " + std::to_string(options.resolution) + ")");
+  if (!(options.max_range > 0.0)) throw Error("--max-range must be positive (is " + std::to_string(options.max_range) + ")");
+  // One scan alone reaches max-range on every side: a grid finer than the
+  // cell limit allows would be allocated by MRPT while mapping.
+  const double cells_per_side = 2.0 * options.max_range / options.resolution;
+  io::check_map_cells("--resolution " + std::to_string(options.resolution) + " with --max-range " +
+                          std::to_string(options.max_range) + ": the area of one scan",
+                      cells_per_side, cells_per_side, io::kDefaultMaxMapCells, "of relock's maps");
   if (save.isSet()) lidar::save_map_options(save.getValue(), options);
+  // The grid, its picture, YAML and trajectory are staged beside the target
+  // and moved into place together, the grid last.
+  const std::filesystem::path stem_path(stem);
+  const std::string name = stem_path.filename().string();
+  StagedFiles staged(stem_path.parent_path().string(), name, name + ".gridmap.gz");
   ProgressBar bar(quiet.getValue());
   const auto t0 = std::chrono::steady_clock::now();
   const auto result = lidar::build_map(file.getValue(), options,
                                        [&](double f) { bar.update("map (" + options.method + ")", f, f, ""); });
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   bar.clear();
-  io::save_gridmap(out.getValue(), *result.grid);
-  io::save_map_image(stem + ".png", *result.grid, true);
-  io::write_tum(stem + ".tum", result.path);
+  io::save_gridmap(staged.path(name + ".gridmap.gz"), *result.grid);
+  io::save_map_image(staged.path(name + ".png"), *result.grid, true);
+  io::write_tum(staged.path(name + ".tum"), result.path);
+  throw_if_interrupted();
+  staged.commit();
   if (trajectory.isSet()) io::write_tum(trajectory.getValue(), result.path);
   if (quiet.getValue()) return 0;
   std::printf("wrote %s (+ %s.png, %s.yaml, %s.tum): %s, %zu keyframes", out.getValue().c_str(), stem.c_str(), stem.c_str(),

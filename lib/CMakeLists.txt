@@ -9,6 +9,7 @@ add_library(relock STATIC
   relock/core/antenna.cpp
   relock/core/error.cpp
   relock/core/files.cpp
+  relock/core/interrupt.cpp
   relock/core/ini_section.cpp
   relock/core/odometry.cpp
   relock/core/read_log.cpp
@@ -40,6 +41,7 @@ add_library(relock STATIC
   relock/lidar/map_builder.cpp
   relock/lidar/map_options.cpp
   relock/lidar/rbpf_slam.cpp
+  relock/pipeline/recording_health.cpp
   relock/pipeline/run.cpp
   relock/pipeline/run_options.cpp
   relock/report/heat_map.cpp

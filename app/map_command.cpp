@@ -40,13 +40,15 @@ int map_command(const Args& args) {
   if (!parse(cmd, args)) return 0;
   const std::string stem = strip_suffixes(out.getValue(), {".gz", ".gridmap"});
   if (stem + ".gridmap.gz" != out.getValue()) throw Error("--out must end in .gridmap.gz (is '" + out.getValue() + "')");
+  if (res.isSet() && !(res.getValue() > 0.0))
+    throw Error("--resolution must be positive (is " + std::to_string(res.getValue()) + ")");
+  if (range.isSet() && !(range.getValue() > 0.0))
+    throw Error("--max-range must be positive (is " + std::to_string(range.getValue()) + ")");
   std::vector<std::string> overrides = set.getValue();
   if (method.isSet()) overrides.push_back("map.method=" + method.getValue());
   if (res.isSet()) overrides.push_back("map.resolution=" + std::to_string(res.getValue()));
   if (range.isSet()) overrides.push_back("map.max_range=" + std::to_string(range.getValue()));
   const auto options = lidar::load_map_options(config.getValue(), overrides);
-  if (!(options.resolution > 0.0)) throw Error("--resolution must be positive (is " + std::to_string(options.resolution) + ")");
-  if (!(options.max_range > 0.0)) throw Error("--max-range must be positive (is " + std::to_string(options.max_range) + ")");
   // One scan alone reaches max-range on every side: a grid finer than the
   // cell limit allows would be allocated by MRPT while mapping.
   const double cells_per_side = 2.0 * options.max_range / options.resolution;

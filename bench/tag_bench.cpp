@@ -222,12 +222,13 @@ void adarf(const std::string& root) {
   const auto truth = bench::adarf::read_truth(root + "/ground_truth_tags.csv");
   const fs::path tmp = bench::adarf::extract_folder("relock_adarf");
   struct Method {
-    const char* name;
+    const char* name = "";
     std::vector<double> err, err_located, time;
     std::size_t located = 0, unreliable = 0, not_located = 0;
     std::map<std::string, std::size_t> reasons;
   };
-  Method m[3] = {{"phase relock"}, {"holographic 1 cm"}, {"fingerprint"}};
+  Method m[3];
+  m[0].name = "phase relock", m[1].name = "holographic 1 cm", m[2].name = "fingerprint";
   // The stops have no timestamps: the stop's rank stands for time, so only
   // the antenna travel may split segments.
   rfid::PhaseReLockOptions ro;

@@ -5,6 +5,7 @@ add_executable(relock_tests
   tracking/recording.cpp
   core/ini_section_test.cpp
   core/trajectory_test.cpp
+  core/files_test.cpp
   io/carmen_test.cpp
   io/csv_recording_test.cpp
   io/map_loader_test.cpp

@@ -36,7 +36,7 @@ seed("text", "odo_wheels.csv", 1,
 seed("text", "scans.csv", 2,
      "t,angle_min_rad,angle_step_rad,max_range_m,ranges\n"
      "12.000000,-1.5708,0.7854,12.0,1.532 1.530 0 1.541 11.9\n"
-     "12.100000,-1.5708,0.7854,12.0,1.533 1.529 2.0 1.540 \n")
+     "12.100000,-1.5708,0.7854,12.0,1.533 1.529 2.0 1.540 11.8 \n")
 seed("text", "tags.csv", 3,
      "epc,x,y,z,role\n"
      "E2000017221101441890ABCD,1.20,0.40,0.80,reference\n"

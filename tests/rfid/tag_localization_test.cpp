@@ -201,7 +201,7 @@ TEST(Holographic, RefineClimbsToThePeakOfItsBasinBeyondOneStep) {
   const Eigen::Vector3d tag(1.0, 0.8, 0.8);
   const TagReads r = synthetic_reads(line(0.0, 2.0, 0.0, 0.005), 0.8, M_PI / 2, tag, 0.0, rng);
   const Holographic h;
-  for (const Eigen::Vector3d offset : {Eigen::Vector3d(0.0, 0.12, 0.0), Eigen::Vector3d(0.0, -0.12, 0.0),
+  for (const Eigen::Vector3d& offset : {Eigen::Vector3d(0.0, 0.12, 0.0), Eigen::Vector3d(0.0, -0.12, 0.0),
                                        Eigen::Vector3d(0.01, 0.03, 0.0)}) {
     const auto [p, score] = h.refine(r, tag + offset, 0.05, false);
     EXPECT_LT((p - tag).norm(), 1e-5) << offset.transpose();

@@ -31,6 +31,16 @@ void make_fresh_staging(const std::string& path, const std::string& failure) {
   if (ec) throw Error(failure + " (" + ec.message() + ")");
 }
 
+// An output replaces an older file of the same name, never a device, FIFO or
+// socket (as root, renaming over /dev/full would replace the device).
+void require_replaceable(const std::string& path) {
+  std::error_code ec;
+  const auto st = std::filesystem::symlink_status(path, ec);
+  if (ec || st.type() == std::filesystem::file_type::not_found) return;
+  if (st.type() != std::filesystem::file_type::regular)
+    throw Error(path + ": exists and is not a regular file; outputs replace only regular files");
+}
+
 }  // namespace
 
 StagedFolder::StagedFolder(std::string target, std::string marker) : target_(std::move(target)) {
@@ -68,6 +78,7 @@ StagedFiles::StagedFiles(std::string dir, std::string name, std::string primary)
   namespace fs = std::filesystem;
   std::error_code ec;
   if (fs::exists(dir_, ec) && !fs::is_directory(dir_, ec)) throw Error(dir_ + ": exists and is not a folder");
+  require_replaceable(target(primary_));
   staging_ = (fs::path(dir_) / (name + ".tmp")).string();
   make_fresh_staging(staging_, target(primary_) + ": cannot write");
 }
@@ -84,9 +95,11 @@ void StagedFiles::commit() {
   namespace fs = std::filesystem;
   std::error_code ec;
   const auto move_in = [&](const std::string& file) {
+    require_replaceable(target(file));
     fs::rename(path(file), target(file), ec);
     if (ec) throw Error(target(file) + ": cannot move the finished output into place (" + ec.message() + ")");
   };
+  require_replaceable(target(primary_));
   fs::remove(target(primary_), ec);
   if (ec) throw Error(target(primary_) + ": cannot replace (" + ec.message() + ")");
   for (const auto& entry : fs::directory_iterator(staging_)) {
@@ -102,6 +115,7 @@ void write_file_atomically(const std::string& path,
                            const std::function<void(std::ostream&)>& write) {
   namespace fs = std::filesystem;
   const fs::path target(path);
+  require_replaceable(path);
   if (target.has_parent_path()) fs::create_directories(target.parent_path());
   const fs::path tmp = target.string() + ".tmp";
   {

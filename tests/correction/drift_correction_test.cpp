@@ -82,6 +82,17 @@ TEST(DriftCorrection, AMovedReferenceIsLeftOutNotAveragedIn) {
   EXPECT_TRUE(k->rejected.empty());
 }
 
+// An odometry-like drift, metres that bend along the 10 m path: the others
+// predict each reference only to decimetres, and none is a moved one.
+TEST(DriftCorrection, ADriftingTrajectoryKeepsItsReferences) {
+  const Field f = field([](double x) { return Eigen::Vector3d(0.02 * x * x, 0.8 * std::sin(0.5 * x), 0.0); });
+  const auto c = correct_drift(f.results, f.path, CorrectionOptions{});
+  ASSERT_TRUE(c);
+  EXPECT_TRUE(c->rejected.empty()) << c->rejected.size() << " left out, the first at " << c->rejected[0].residual_m
+                                   << " m";
+  EXPECT_EQ(c->references.size(), 6u);
+}
+
 TEST(DriftCorrection, ADriftAlongThePathIsRemovedLocallyNotByTheMean) {
   // 2 cm of x error per metre travelled: the mean leaves up to 10 cm.
   const Field f = field([](double x) { return Eigen::Vector3d(0.02 * x, 0.0, 0.0); });

@@ -1,5 +1,6 @@
 #include "relock/correction/drift_correction.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -13,8 +14,8 @@ void CorrectionOptions::bind(core::IniSection& s) {
       .add("path_scale_m", path_scale_m, "local: and by their distance along the path")
       .add("prior_weight", prior_weight, "local: weight of the mean error, where no reference is near")
       .add("outlier_m", outlier_m,
-           "a reference whose error differs this much from the local correction of the others at it is left out "
-           "(moved after its survey)");
+           "a reference whose error differs this much, and 10x the lower quartile of such differences, from the local "
+           "correction of the others at it is left out (moved after its survey)");
 }
 
 void CorrectionOptions::validate(const std::string& source) const {
@@ -83,18 +84,29 @@ std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>
     out.references.push_back(e);
   }
   if (out.references.empty()) return std::nullopt;
+  // A reference is left out when its neighbours predict its error far worse
+  // than they predict one another's: beyond outlier_m, and beyond 10x the
+  // typical residual. On a drifting trajectory (odometry: metres of error
+  // that vary along the path) every prediction misses by decimetres, and a
+  // fixed bound alone would throw out the very references that correct it.
   while (out.references.size() >= 3) {
     std::size_t worst = 0;
     double worst_residual = -1.0;
+    std::vector<double> residuals;
     for (std::size_t k = 0; k < out.references.size(); ++k) {
       const auto& ref = out.references[k];
       const int skip = static_cast<int>(k);
       const Eigen::Vector3d predicted =
           local_correction(out.references, mean_error(out.references, skip), ref.estimated, ref.path_s, o, skip);
       const double residual = (ref.error() - predicted).head<2>().norm();
+      residuals.push_back(residual);
       if (residual > worst_residual) worst_residual = residual, worst = k;
     }
-    if (!(worst_residual > o.outlier_m)) break;
+    // The lower quartile: a moved reference also spoils its neighbours'
+    // predictions, so the median of a few references is no clean scale.
+    std::nth_element(residuals.begin(), residuals.begin() + residuals.size() / 4, residuals.end());
+    const double typical = residuals[residuals.size() / 4];
+    if (!(worst_residual > std::max(o.outlier_m, 10.0 * typical))) break;
     out.rejected.push_back({out.references[worst], worst_residual});
     out.references.erase(out.references.begin() + static_cast<std::ptrdiff_t>(worst));
   }

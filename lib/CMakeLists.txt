@@ -24,6 +24,7 @@ add_library(relock STATIC
   relock/io/png_file.cpp
   relock/io/rawlog_info.cpp
   relock/io/rawlog_reader.cpp
+  relock/io/mrpt_motion_noise.cpp
   relock/io/rawlog_writer.cpp
   relock/io/reads_csv.cpp
   relock/io/scans_csv.cpp

@@ -11,6 +11,7 @@ add_executable(relock_tests
   io/map_loader_test.cpp
   io/rawlog_test.cpp
   io/text_formats_test.cpp
+  io/mrpt_motion_noise_test.cpp
   pipeline/run_options_test.cpp
   pipeline/run_test.cpp
   pipeline/recording_health_test.cpp

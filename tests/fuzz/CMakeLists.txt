@@ -10,7 +10,7 @@ set(relock_fuzz_sources
   core/antenna.cpp core/error.cpp core/files.cpp core/ini_section.cpp core/odometry.cpp core/tag.cpp
   core/trajectory.cpp
   io/antennas_ini.cpp io/carmen.cpp io/csv.cpp io/csv_recording.cpp io/map_loader.cpp io/odometry_csv.cpp
-  io/png_file.cpp io/rawlog_info.cpp io/rawlog_reader.cpp io/rawlog_writer.cpp io/reads_csv.cpp io/scans_csv.cpp
+  io/png_file.cpp io/rawlog_info.cpp io/rawlog_reader.cpp io/mrpt_motion_noise.cpp io/rawlog_writer.cpp io/reads_csv.cpp io/scans_csv.cpp
   io/tags_csv.cpp io/tum.cpp
   correction/drift_correction.cpp eval/relations.cpp eval/statistics.cpp pipeline/run_options.cpp
   rfid/global_start.cpp rfid/holographic.cpp rfid/isar_sar.cpp rfid/pose_fit.cpp rfid/reference_tags.cpp

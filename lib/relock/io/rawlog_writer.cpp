@@ -14,6 +14,7 @@
 
 #include "relock/core/error.h"
 #include "relock/core/interrupt.h"
+#include "relock/io/mrpt_motion_noise.h"
 #include "relock/io/observation_rfid_phase.h"
 
 namespace relock::io {
@@ -53,14 +54,14 @@ void MotionModelOptions::validate(const std::string& src) const {
 
 namespace {
 
-// MRPT's units: a2 m/rad, a3 rad/m (its header says m/deg and deg/m, the
-// code multiplies by radians); Thrun's alfa1 rad/rad, alfa2 rad/m, alfa4 m/rad.
+// MRPT's units: Thrun's alfa1 rad/rad, alfa2 rad/m, alfa4 m/rad (the
+// Gaussian model's: mrpt_gaussian_motion).
 mrpt::obs::CActionRobotMovement2D::TMotionModelOptions mrpt_motion_model(const MotionModelOptions& m) {
   mrpt::obs::CActionRobotMovement2D::TMotionModelOptions o;
   const double per_deg = 180.0 / M_PI, deg = M_PI / 180.0;
   o.modelSelection =
       m.model == "thrun" ? mrpt::obs::CActionRobotMovement2D::mmThrun : mrpt::obs::CActionRobotMovement2D::mmGaussian;
-  o.gaussianModel = {m.a1, m.a2 * per_deg, m.a3 * deg, m.a4, m.min_std_xy, m.min_std_yaw};
+  o.gaussianModel = mrpt_gaussian_motion(m.a1, m.a2, m.a3, m.a4, m.min_std_xy, m.min_std_yaw);
   o.thrunModel.nParticlesCount = m.thrun_samples;
   o.thrunModel.alfa1_rot_rot = static_cast<float>(m.thrun_a1);
   o.thrunModel.alfa2_rot_trans = static_cast<float>(m.thrun_a2 * deg);

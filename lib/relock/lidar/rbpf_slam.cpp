@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "relock/core/error.h"
+#include "relock/io/mrpt_motion_noise.h"
 #include "relock/io/rawlog_reader.h"
 #include "relock/lidar/map_builder.h"
 #include "relock/lidar/odometry_action.h"
@@ -49,12 +50,12 @@ IcpSlamResult build_map_rbpf(const std::string& rawlog, const MapOptions& o, con
   builder.setMinLoggingLevel(mrpt::system::LVL_ERROR);
   builder.initialize();
 
-  // The noise of every action: MRPT's Gaussian model, a2 in m per rad and
-  // a3 in rad per m (the options are per degree, as relock import's).
+  // The noise of every action: MRPT's Gaussian model (the options are per
+  // degree, as relock import's).
   mrpt::obs::CActionRobotMovement2D::TMotionModelOptions motion;
   motion.modelSelection = mrpt::obs::CActionRobotMovement2D::mmGaussian;
-  motion.gaussianModel = {o.rbpf_motion_a1, o.rbpf_motion_a2 * 180 / M_PI, o.rbpf_motion_a3 * M_PI / 180, o.rbpf_motion_a4,
-                          o.rbpf_min_std_xy, o.rbpf_min_std_yaw};
+  motion.gaussianModel = io::mrpt_gaussian_motion(o.rbpf_motion_a1, o.rbpf_motion_a2, o.rbpf_motion_a3, o.rbpf_motion_a4,
+                                                  o.rbpf_min_std_xy, o.rbpf_min_std_yaw);
   IcpSlamResult out;
   for_each_scan(rawlog, o.max_range, [&](double t, const auto& scan, const std::optional<core::Pose2D>& inc) {
     mrpt::obs::CSensoryFrame sf;

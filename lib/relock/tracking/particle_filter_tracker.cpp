@@ -17,6 +17,7 @@
 
 #include <Eigen/Dense>
 
+#include "relock/io/mrpt_motion_noise.h"
 #include "relock/lidar/icp_matcher.h"
 #include "relock/lidar/likelihood_grid.h"
 #include "relock/rfid/segment_pose_estimator.h"
@@ -468,12 +469,8 @@ ParticleFilterTracker::ParticleFilterTracker(std::string name, std::shared_ptr<c
                                                        : CParticleFilter::prSystematic;
   m.motion.modelSelection = o.motion_model == "thrun" ? mrpt::obs::CActionRobotMovement2D::mmThrun
                                                       : mrpt::obs::CActionRobotMovement2D::mmGaussian;
-  m.motion.gaussianModel.a1 = o.motion_a1;
-  m.motion.gaussianModel.a2 = o.motion_a2 * 180 / M_PI;  // MRPT: m per rad, the option: m per deg
-  m.motion.gaussianModel.a3 = o.motion_a3 * M_PI / 180;
-  m.motion.gaussianModel.a4 = o.motion_a4;
-  m.motion.gaussianModel.minStdXY = o.motion_min_std_xy;
-  m.motion.gaussianModel.minStdPHI = o.motion_min_std_yaw;
+  m.motion.gaussianModel = io::mrpt_gaussian_motion(o.motion_a1, o.motion_a2, o.motion_a3, o.motion_a4,
+                                                    o.motion_min_std_xy, o.motion_min_std_yaw);
   if (o.icp) {
     lidar::IcpOptions io;
     io.min_std_xy = o.icp_min_std_xy;

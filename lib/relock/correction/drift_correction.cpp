@@ -67,6 +67,23 @@ Eigen::Vector3d mean_error(const std::vector<ReferenceError>& refs, int skip) {
   return n ? Eigen::Vector3d(m / static_cast<double>(n)) : m;
 }
 
+// What the other references predict for each one's error, without it: the
+// mean of theirs, and their local correction at it. The outlier test and the
+// leave-one-out score both ask this.
+struct HeldOutPrediction {
+  Eigen::Vector3d mean, local;
+};
+
+std::vector<HeldOutPrediction> held_out_predictions(const std::vector<ReferenceError>& refs, const CorrectionOptions& o) {
+  std::vector<HeldOutPrediction> out;
+  for (std::size_t k = 0; k < refs.size(); ++k) {
+    const int skip = static_cast<int>(k);
+    const Eigen::Vector3d m = mean_error(refs, skip);
+    out.push_back({m, local_correction(refs, m, refs[k].estimated, refs[k].path_s, o, skip)});
+  }
+  return out;
+}
+
 }  // namespace
 
 std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>& results,
@@ -93,12 +110,9 @@ std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>
     std::size_t worst = 0;
     double worst_residual = -1.0;
     std::vector<double> residuals;
+    const auto predicted = held_out_predictions(out.references, o);
     for (std::size_t k = 0; k < out.references.size(); ++k) {
-      const auto& ref = out.references[k];
-      const int skip = static_cast<int>(k);
-      const Eigen::Vector3d predicted =
-          local_correction(out.references, mean_error(out.references, skip), ref.estimated, ref.path_s, o, skip);
-      const double residual = (ref.error() - predicted).head<2>().norm();
+      const double residual = (out.references[k].error() - predicted[k].local).head<2>().norm();
       residuals.push_back(residual);
       if (residual > worst_residual) worst_residual = residual, worst = k;
     }
@@ -122,14 +136,12 @@ std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>
   }
   if (out.references.size() >= 2) {
     LeaveOneOut loo;
+    const auto predicted = held_out_predictions(out.references, o);
     for (std::size_t k = 0; k < out.references.size(); ++k) {
       const auto& ref = out.references[k];
-      const int skip = static_cast<int>(k);
-      const Eigen::Vector3d m = mean_error(out.references, skip);
-      const Eigen::Vector3d l = local_correction(out.references, m, ref.estimated, ref.path_s, o, skip);
       loo.raw_m += ref.error().norm();
-      loo.mean_m += (ref.estimated - m - ref.surveyed).norm();
-      loo.local_m += (ref.estimated - l - ref.surveyed).norm();
+      loo.mean_m += (ref.estimated - predicted[k].mean - ref.surveyed).norm();
+      loo.local_m += (ref.estimated - predicted[k].local - ref.surveyed).norm();
       ++loo.n;
     }
     loo.raw_m /= loo.n, loo.mean_m /= loo.n, loo.local_m /= loo.n;

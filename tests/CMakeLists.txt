@@ -40,6 +40,7 @@ add_executable(relock_tests
   fuzz/fuzz_inputs.cpp
   fuzz/regressions_test.cpp
   app/interrupt_test.cpp
+  app/round_trip_test.cpp
   app/robustness_test.cpp
 )
 target_include_directories(relock_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

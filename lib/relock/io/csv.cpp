@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -21,7 +22,17 @@ std::string trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
+template <typename T>
+std::string shortest(T v) {
+  char text[64];
+  const auto end = std::to_chars(text, text + sizeof text, v).ptr;  // shortest round trip (C++17)
+  return std::string(text, end);
+}
+
 }  // namespace
+
+std::string exact_decimal(double v) { return shortest(v); }
+std::string exact_decimal(float v) { return shortest(v); }
 
 std::vector<std::string> split_csv_line(const std::string& line) {
   std::vector<std::string> out;

@@ -52,6 +52,13 @@ class CsvReader {
   std::vector<std::string> fields_;
 };
 
+/// The shortest decimal text that reads back (strtod, strtof) as exactly
+/// `v`: what `relock export` writes, so that export then import rebuilds the
+/// recording bit for bit (a fixed number of decimals would round the
+/// readings, and every tracker downstream would follow the rounding).
+std::string exact_decimal(double v);
+std::string exact_decimal(float v);
+
 /// Splits a line at commas and trims blanks around each field.
 std::vector<std::string> split_csv_line(const std::string& line);
 

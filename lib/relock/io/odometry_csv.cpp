@@ -49,17 +49,15 @@ void write_odometry_csv(const std::string& path, const std::vector<core::Odometr
     for (const auto& s : odo)
       if (!s.has_wheels) throw Error(path + ": odometry has no wheel increments to write");
   write_file_atomically(path, [&](std::ostream& out) {
-    out << std::fixed << std::setprecision(6);
     if (kind == OdometryCsvKind::kPoses) {
       out << "t,x,y,theta\n";
       for (const auto& s : odo)
-        out << s.t << ',' << std::setprecision(6) << s.pose.x << ',' << s.pose.y << ','
-            << std::setprecision(8) << s.pose.yaw << std::setprecision(6) << '\n';
+        out << exact_decimal(s.t) << ',' << exact_decimal(s.pose.x) << ',' << exact_decimal(s.pose.y) << ','
+            << exact_decimal(s.pose.yaw) << '\n';
     } else {
       out << "t,d_left,d_right\n";
       for (const auto& s : odo)
-        out << s.t << ',' << std::setprecision(8) << s.d_left << ',' << s.d_right
-            << std::setprecision(6) << '\n';
+        out << exact_decimal(s.t) << ',' << exact_decimal(s.d_left) << ',' << exact_decimal(s.d_right) << '\n';
     }
   });
 }

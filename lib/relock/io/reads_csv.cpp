@@ -34,11 +34,10 @@ std::vector<core::RfidRead> read_reads_csv(const std::string& path) {
 
 void write_reads_csv(const std::string& path, const std::vector<core::RfidRead>& reads) {
   write_file_atomically(path, [&](std::ostream& out) {
-    out << "t,epc,antenna,phase_rad,rssi_dbm,freq_hz\n" << std::fixed;
+    out << "t,epc,antenna,phase_rad,rssi_dbm,freq_hz\n";
     for (const auto& r : reads)
-      out << std::setprecision(6) << r.t << ',' << r.epc << ',' << r.antenna << ','
-          << std::setprecision(6) << r.phase << ',' << std::setprecision(2) << r.rssi << ','
-          << std::setprecision(0) << r.freq << '\n';
+      out << exact_decimal(r.t) << ',' << r.epc << ',' << r.antenna << ',' << exact_decimal(r.phase) << ','
+          << exact_decimal(r.rssi) << ',' << exact_decimal(r.freq) << '\n';
   });
 }
 

@@ -52,11 +52,11 @@ std::vector<ScanRow> read_scans_csv(const std::string& path) {
 
 void write_scans_csv(const std::string& path, const std::vector<ScanRow>& scans) {
   write_file_atomically(path, [&](std::ostream& out) {
-    out << "t,angle_min_rad,angle_step_rad,max_range_m,ranges\n" << std::fixed;
+    out << "t,angle_min_rad,angle_step_rad,max_range_m,ranges\n";
     for (const auto& s : scans) {
-      out << std::setprecision(6) << s.t << ',' << std::setprecision(9) << s.angle_min << ',' << s.angle_step
-          << ',' << std::setprecision(3) << s.max_range << ',' << std::setprecision(4);
-      for (std::size_t i = 0; i < s.ranges.size(); ++i) out << (i ? " " : "") << s.ranges[i];
+      out << exact_decimal(s.t) << ',' << exact_decimal(s.angle_min) << ',' << exact_decimal(s.angle_step) << ','
+          << exact_decimal(s.max_range) << ',';
+      for (std::size_t i = 0; i < s.ranges.size(); ++i) out << (i ? " " : "") << exact_decimal(s.ranges[i]);
       out << '\n';
     }
   });

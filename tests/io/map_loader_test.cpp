@@ -263,5 +263,47 @@ TEST(MapLoader, BadInput) {
   EXPECT_NE(error_of(d + "/x.map").find("unknown map type"), std::string::npos);
 }
 
+// A gridmap header as MRPT's archive writes it (class name, version 6, 16 bits
+// per cell, the sizes MRPT ignores, then the limits and the resolution it
+// sizes the grid by), and no cells after it.
+std::string gridmap_header(float x_max, float y_max, float resolution) {
+  const std::string name = "mrpt::maps::COccupancyGridMap2D";
+  std::string b;
+  b += char(0x80 | name.size());
+  b += name;
+  b += char(6);
+  b += char(16);
+  const uint32_t sizes[2] = {7, 7};
+  b.append(reinterpret_cast<const char*>(sizes), sizeof sizes);
+  const float limits[5] = {0.0f, x_max, 0.0f, y_max, resolution};
+  b.append(reinterpret_cast<const char*>(limits), sizeof limits);
+  return b;
+}
+
+// MRPT allocates and fills what the header asks for before reading a cell:
+// relock reads the header first. Without that, these end as MRPT's own
+// "truncated" after allocating (2 * 10^8 cells: 400 MB; the fuzzer's input
+// asked for 14 GB).
+TEST(MapLoader, AGridmapHeaderAskingForTooManyCellsIsRefusedBeforeAnyAllocation) {
+  const std::string d = test::temp_dir("map_header");
+  const std::string big = test::write_text(d + "/big.gridmap", gridmap_header(1000.0f, 1000.0f, 0.05f));
+  EXPECT_NE(error_of(big).find("big.gridmap: the map has 20000 x 20000 = 400000000 cells, more than the limit of"),
+            std::string::npos)
+      << error_of(big);
+  const std::string zero = test::write_text(d + "/zero.gridmap", gridmap_header(10.0f, 10.0f, 0.0f));
+  EXPECT_NE(error_of(zero).find("zero.gridmap: corrupt map file (resolution 0"), std::string::npos) << error_of(zero);
+  const std::string nan = test::write_text(d + "/nan.gridmap", gridmap_header(NAN, 10.0f, 0.05f));
+  EXPECT_NE(error_of(nan).find("nan.gridmap: corrupt map file (a limit or the resolution is not finite)"),
+            std::string::npos)
+      << error_of(nan);
+  const std::string inverted = test::write_text(d + "/inverted.gridmap", gridmap_header(-10.0f, 10.0f, 0.05f));
+  EXPECT_NE(error_of(inverted).find("inverted.gridmap: corrupt map file (a maximum limit below its minimum)"),
+            std::string::npos)
+      << error_of(inverted);
+  // A small header passes on to MRPT's reader, which finds no cells.
+  const std::string small = test::write_text(d + "/small.gridmap", gridmap_header(1.0f, 1.0f, 0.05f));
+  EXPECT_NE(error_of(small).find("small.gridmap: corrupt or truncated map file"), std::string::npos) << error_of(small);
+}
+
 }  // namespace
 }  // namespace relock::io

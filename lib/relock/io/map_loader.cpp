@@ -203,6 +203,58 @@ LoadedMap load_ros_yaml(const std::string& path, double max_cells) {
   return out;
 }
 
+// MRPT's gridmap reader allocates the cells its header asks for before it
+// reads a single one (a corrupt header once asked for 14 GB). So relock
+// reads the header first, as MRPT's archive writes it: the class name
+// (MRPT >= 0.5.5: length | 0x80, name, int8 version; older: length, three
+// zero bytes, name, int32 version), then for COccupancyGridMap2D versions
+// 0-6 the bits per cell (version >= 2), size_x, size_y (uint32, which MRPT
+// ignores) and x_min, x_max, y_min, y_max, resolution (float), from which
+// setSize() computes the cell count. A header that does not parse so far is
+// left to MRPT's reader, which refuses it.
+void check_gridmap_header(const std::string& path, double max_cells) {
+  mrpt::io::CFileGZInputStream f(path);
+  auto read = [&f](void* to, std::size_t n) { return f.Read(to, n) == n; };
+  uint8_t name_length = 0;
+  if (!read(&name_length, 1)) return;
+  const bool old_format = !(name_length & 0x80);
+  if (old_format) {
+    uint8_t zeros[3];
+    if (!read(zeros, 3)) return;
+  }
+  name_length &= 0x7F;
+  std::string name(name_length, '\0');
+  if (!read(name.data(), name.size())) return;
+  if (name != "mrpt::maps::COccupancyGridMap2D" && name != "COccupancyGridMap2D") return;
+  int version = 0;
+  if (old_format) {
+    int32_t v = 0;
+    if (!read(&v, sizeof v)) return;
+    version = v;
+  } else {
+    int8_t v = 0;
+    if (!read(&v, sizeof v)) return;
+    version = v;
+  }
+  if (version < 0 || version > 6) return;
+  uint8_t bits_per_cell = 0;
+  if (version >= 2 && !read(&bits_per_cell, 1)) return;
+  uint32_t size_x = 0, size_y = 0;
+  float limits[5];  // x_min, x_max, y_min, y_max, resolution
+  if (!read(&size_x, 4) || !read(&size_y, 4) || !read(limits, sizeof limits)) return;
+  for (const float v : limits)
+    if (!std::isfinite(v)) throw Error(path + ": corrupt map file (a limit or the resolution is not finite)");
+  const double resolution = limits[4];
+  if (!(resolution > 0.0)) throw Error(path + ": corrupt map file (resolution " + std::to_string(resolution) + ")");
+  // setSize(): the limits rounded to whole cells, the count from their span.
+  auto cells = [resolution](double lo, double hi) {
+    return std::round((resolution * std::round(hi / resolution) - resolution * std::round(lo / resolution)) / resolution);
+  };
+  const double cells_x = cells(limits[0], limits[1]), cells_y = cells(limits[2], limits[3]);
+  if (cells_x < 0 || cells_y < 0) throw Error(path + ": corrupt map file (a maximum limit below its minimum)");
+  check_map_cells(path, cells_x, cells_y, max_cells);
+}
+
 }  // namespace
 
 LoadedMap load_occupancy_grid(const std::string& path, const ImageMapOptions& image) {
@@ -210,11 +262,11 @@ LoadedMap load_occupancy_grid(const std::string& path, const ImageMapOptions& im
   const std::string name = lower(path);
   try {
     if (ends_with(name, ".gridmap") || ends_with(name, ".gridmap.gz")) {
+      check_gridmap_header(path, image.max_cells);
       mrpt::io::CFileGZInputStream f(path);
       auto grid = std::make_shared<COccupancyGridMap2D>();
       mrpt::serialization::archiveFrom(f) >> *grid;
-      // MRPT's reader has allocated it (as much as the file holds): refused
-      // before the copies and caches a run makes of it.
+      // What MRPT made of it (setSize rounds the limits to whole cells).
       check_map_cells(path, grid->getSizeX(), grid->getSizeY(), image.max_cells);
       return {grid, {}};
     }

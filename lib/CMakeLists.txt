@@ -35,6 +35,7 @@ add_library(relock STATIC
   relock/eval/relations.cpp
   relock/eval/statistics.cpp
   relock/eval/trajectory_metrics.cpp
+  relock/eval/track_agreement.cpp
   relock/lidar/graph_slam.cpp
   relock/lidar/icp_matcher.cpp
   relock/lidar/icp_slam.cpp

@@ -30,6 +30,7 @@ add_executable(relock_tests
   report/map_canvas_test.cpp
   eval/relations_test.cpp
   eval/trajectory_metrics_test.cpp
+  eval/track_agreement_test.cpp
   tracking/trackers_test.cpp
   tracking/map_origin_test.cpp
   tracking/rfid_tracker_test.cpp

@@ -56,7 +56,7 @@ std::vector<std::string> bundled_rfid_rawlogs() {
 // for every bundled recording.
 TEST(RoundTrip, ExportThenImportRebuildsEveryBundledRecordingExactly) {
   const auto rawlogs = bundled_rfid_rawlogs();
-  ASSERT_GE(rawlogs.size(), 9u);
+  ASSERT_GE(rawlogs.size(), 12u);
   for (const auto& rawlog : rawlogs) {
     SCOPED_TRACE(rawlog);
     const std::string d = relock::test::temp_dir("round_trip_" + fs::path(rawlog).stem().string());

@@ -4,6 +4,7 @@
 // "recording" says what happened, where the simulator put it.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -22,14 +23,18 @@ const std::string kRunConfig = RELOCK_SOURCE_DIR "/config/lab_desks_run.ini";
 
 // lab_desks simulated with `faults`, then run with `trackers`; its summary.
 // The pass is cut to 7 m (88 s at 8 cm/s) to keep the test short.
-Json run_with_faults(const std::string& name, std::vector<std::string> faults, const std::string& trackers) {
+// `settings` go to the run's configuration.
+Json run_with_faults(const std::string& name, std::vector<std::string> faults, const std::string& trackers,
+                     const std::vector<std::string>& settings = {}) {
   const std::string d = test::temp_dir("faults_" + name);
   faults.push_back("path.length=7");
   const sim::Scenario s = sim::Scenario::load(kScenario, faults);
   sim::simulate(s, d);
-  const RunOptions o = RunOptions::load(
-      kRunConfig, {"input.rawlog=" + d + "/lab_desks.rawlog", "input.tags=" + d + "/lab_desks.tags.csv",
-                   "input.ground_truth=" + d + "/lab_desks.gt.tum", "trackers.enabled=" + trackers});
+  std::vector<std::string> run_settings{"input.rawlog=" + d + "/lab_desks.rawlog",
+                                        "input.tags=" + d + "/lab_desks.tags.csv",
+                                        "input.ground_truth=" + d + "/lab_desks.gt.tum", "trackers.enabled=" + trackers};
+  run_settings.insert(run_settings.end(), settings.begin(), settings.end());
+  const RunOptions o = RunOptions::load(kRunConfig, run_settings);
   run(o, d + "/out");
   std::ifstream f(d + "/out/summary.json");
   return Json::parse(f);
@@ -129,6 +134,37 @@ TEST(Faults, AReferenceTagMovedAfterItsSurvey) {
     // fit and the trajectory's error at it (centimetres).
     EXPECT_NEAR(c["references_rejected"][0]["residual_m"].get<double>(), 1.0, 0.15) << t;
   }
+}
+
+// The bundled map with its origin moved 0.5 m along x (the map's walls 0.5 m
+// from where the world has them): the lidar and fused tracks are where the
+// map says, 0.5 m from where the reference tags put the robot, and the
+// summary's "agreement" says so, as an offset the whole path shares. On the
+// true map both agree with the RFID poses to within their own errors (a few
+// cm each, docs/BENCHMARKS.md). The offset is the shift, within the lidar's
+// and the RFID poses' errors (2-3 cm each here) with room for their medians.
+TEST(Faults, AMapShiftedByHalfAMetre) {
+  const std::string d = test::temp_dir("faults_shifted_map");
+  std::filesystem::copy_file(RELOCK_SOURCE_DIR "/maps/lab_desks.png", d + "/lab_desks.png");
+  test::write_text(d + "/shifted.yaml", "image: lab_desks.png\nresolution: 0.05\norigin: [0.5, 0, 0]\n");
+  const Json shifted = run_with_faults("map_shifted", {}, kAll, {"input.map=" + d + "/shifted.yaml"});
+  const Json clean = run_with_faults("map_true", {}, kAll);
+  expect_every_tracker_went_on(shifted, kAll);
+  for (const char* t : {"lidar", "fused"}) {
+    const Json& a = shifted["agreement"][t];
+    ASSERT_TRUE(a.is_object()) << t << shifted["agreement"].dump(1);
+    EXPECT_TRUE(a["disagrees"].get<bool>()) << t;
+    EXPECT_TRUE(a["constant_offset"].get<bool>()) << t;
+    EXPECT_NEAR(a["offset_m"][0].get<double>(), 0.5, 0.05) << t;
+    EXPECT_NEAR(a["offset_m"][1].get<double>(), 0.0, 0.05) << t;
+    EXPECT_GE(a["n_rfid_poses"].get<int>(), 20) << t;
+    const Json& c = clean["agreement"][t];
+    ASSERT_TRUE(c.is_object()) << t;
+    EXPECT_FALSE(c["disagrees"].get<bool>()) << t;
+    EXPECT_LT(c["median_distance_m"].get<double>(), 0.05) << t;
+  }
+  // The lidar track is presented against the ground truth as it is: 0.5 m off.
+  EXPECT_NEAR(shifted["trackers"]["lidar"]["ate_mean_m"].get<double>(), 0.5, 0.05);
 }
 
 }  // namespace

@@ -23,6 +23,7 @@
 #include "relock/core/read_log.h"
 #include "relock/correction/drift_correction.h"
 #include "relock/eval/statistics.h"
+#include "relock/eval/track_agreement.h"
 #include "relock/eval/trajectory_metrics.h"
 #include "relock/io/antennas_ini.h"
 #include "relock/io/map_loader.h"
@@ -698,6 +699,46 @@ std::optional<double> per_segment_fit_ms(const Trackers& trackers) {
 
 }  // namespace
 
+// The map-based tracks against the poses the reference tags alone fix (the
+// RFID tracker's accepted segments): no ground truth needed, so a map in
+// another frame than the tag survey is told on real recordings too.
+Json agreement_json(const Trackers& trackers, double disagree_m, const std::function<void(const std::string&)>& warn) {
+  Json out = Json::object();
+  if (!trackers.rfid) return nullptr;
+  core::Trajectory reference;
+  for (const auto& e : trackers.rfid->estimates())
+    if (e.accepted && (reference.empty() || e.t > reference.end_time())) reference.push_back({e.t, e.pose});
+  for (const char* name : {"lidar", "fused"}) {
+    const tracking::Tracker* tr = trackers.find(name);
+    if (!tr) continue;
+    const auto a = eval::compare_with_references(tr->trajectory(), reference, disagree_m);
+    if (!a) {
+      out[name] = nullptr;
+      continue;
+    }
+    Json j;
+    j["n_rfid_poses"] = a->n;
+    j["offset_m"] = {a->offset_x, a->offset_y};
+    j["yaw_offset_deg"] = a->yaw_offset * 180.0 / M_PI;
+    j["median_distance_m"] = a->median_distance;
+    j["spread_m"] = a->spread;
+    j["disagrees"] = a->disagrees;
+    j["constant_offset"] = a->constant_offset;
+    out[name] = j;
+    if (a->disagrees) {
+      std::ostringstream w;
+      w << std::fixed << std::setprecision(2) << name << " track and the RFID segment poses disagree: median offset ("
+        << a->offset_x << ", " << a->offset_y << ") m, " << std::setprecision(1) << a->yaw_offset * 180.0 / M_PI
+        << " deg, " << std::setprecision(2)
+        << (a->constant_offset ? "the same along the path (spread " : "changing along the path (spread ") << a->spread
+        << " m): "
+        << (a->constant_offset ? "is the map in another frame than the tag survey?" : "is the track lost?");
+      warn(w.str());
+    }
+  }
+  return out;
+}
+
 void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb) {
   const auto t_start = Clock::now();
   const auto warn = [&](const std::string& w) {
@@ -755,6 +796,7 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   summary["tags"] = tags;
   summary["timing"] = timing;
   summary["recording"] = recording_json(rec);
+  summary["agreement"] = agreement_json(trackers, o.trackers.map_agreement_m, warn);
   write_file_atomically((tmp / "summary.json").string(), [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
   write_file_atomically((tmp / "metrics.csv").string(), [&](std::ostream& out) { out << scores.metrics_csv; });
   o.save((tmp / "config.ini").string());

@@ -93,6 +93,8 @@ void InputOptions::validate(const std::string& source) const {
 
 void TrackerOptions::bind(core::IniSection& s) {
   s.add("enabled", enabled, "any of: odometry lidar rfid isar fused");
+  s.add("map_agreement_m", map_agreement_m,
+        "m: lidar or fused farther than this (median) from the RFID segment poses disagree with the tag survey");
 }
 
 void TrackerOptions::validate(const std::string& source) const {
@@ -100,6 +102,7 @@ void TrackerOptions::validate(const std::string& source) const {
   for (const auto& t : enabled)
     if (std::find(kTrackers.begin(), kTrackers.end(), t) == kTrackers.end())
       throw Error(source + ": [trackers] enabled: unknown tracker '" + t + "' (known: " + join(kTrackers) + ")");
+  core::require_positive(source, "trackers", "map_agreement_m", map_agreement_m);
 }
 
 void TagOptions::bind(core::IniSection& s) {

@@ -35,6 +35,12 @@ struct InputOptions {
 /// [trackers]
 struct TrackerOptions {
   std::vector<std::string> enabled{"odometry", "lidar", "rfid", "fused"};
+  // m: a map-based track (lidar, fused) whose median distance from the RFID
+  // tracker's accepted segment poses exceeds this disagrees with the
+  // reference-tag survey (summary.json "agreement"). Both sides are good to
+  // a few cm where they work (docs/BENCHMARKS.md): 0.25 m is several times
+  // their combined error, and half the smallest map shift worth a warning.
+  double map_agreement_m = 0.25;
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;
 };

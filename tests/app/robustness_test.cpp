@@ -65,6 +65,21 @@ TEST(Robustness, AScanRowWithAnotherRayCountIsACutRow) {
   }
 }
 
+// A float holds up to 3.4e38: a range beyond it would become infinite.
+TEST(Robustness, ARangeBeyondAFloatsRangeIsRefused) {
+  const std::string d = relock::test::temp_dir("robust_inf_range");
+  relock::test::write_text(d + "/scans.csv",
+                           "t,angle_min_rad,angle_step_rad,max_range_m,ranges\n"
+                           "1.0,-1.0,0.5,10,1 2 1e39 4 5\n");
+  try {
+    relock::io::read_scans_csv(d + "/scans.csv");
+    FAIL() << "accepted";
+  } catch (const relock::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("scans.csv:2: ranges: 1e39 is beyond a float's range"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Robustness, AMapOf1e8CellsIsRefusedFromTheImageHeader) {
   const std::string d = relock::test::temp_dir("robust_map");
   // A PNG header claiming 10000 x 10000 pixels, with no pixel data: the size

@@ -298,6 +298,9 @@ TEST(Carmen, BadInputNamesTheLine) {
   EXPECT_NE(err("FLASER 2 1 1 0 0 0 0 0 0\n").find("b.clf:1: FLASER: expected poses and a timestamp"), std::string::npos);
   EXPECT_NE(err("FLASER 2 1 x 0 0 0 0 0 0 1 h 1\n").find("b.clf:1: FLASER: a range 'x' is not a number"), std::string::npos);
   EXPECT_NE(err("ODOM 1 2\n").find("b.clf:1: ODOM"), std::string::npos);
+  EXPECT_NE(err("FLASER 2 1 1e39 0 0 0 0 0 0 1 h 1\n").find("b.clf:1: FLASER: a range beyond a float's range"),
+            std::string::npos)
+      << err("FLASER 2 1 1e39 0 0 0 0 0 0 1 h 1\n");
   EXPECT_NE(err("# nothing\n").find("no FLASER, ROBOTLASER1 or ODOM message"), std::string::npos);
   EXPECT_NE(err(odom(0, 1)).find("--odometry flaser, but the log has no FLASER or ROBOTLASER1 line"), std::string::npos);
   CarmenOptions o;

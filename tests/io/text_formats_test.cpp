@@ -85,13 +85,14 @@ TEST(ReadsCsv, RoundTripKeepsMicrosecondsAndPhase) {
   write_reads_csv(p, reads);
   const auto back = read_reads_csv(p);
   ASSERT_EQ(back.size(), 2u);
+  // Exactly: every number is written as the shortest decimal that reads back as itself.
   for (std::size_t i = 0; i < 2; ++i) {
-    EXPECT_NEAR(back[i].t, reads[i].t, 1e-6);
+    EXPECT_EQ(back[i].t, reads[i].t);
     EXPECT_EQ(back[i].epc, reads[i].epc);
     EXPECT_EQ(back[i].antenna, reads[i].antenna);
-    EXPECT_NEAR(back[i].phase, reads[i].phase, 1e-6);
-    EXPECT_NEAR(back[i].rssi, reads[i].rssi, 0.005);
-    EXPECT_DOUBLE_EQ(back[i].freq, reads[i].freq);
+    EXPECT_EQ(back[i].phase, reads[i].phase);
+    EXPECT_EQ(back[i].rssi, reads[i].rssi);
+    EXPECT_EQ(back[i].freq, reads[i].freq);
   }
 }
 
@@ -111,6 +112,11 @@ TEST(ReadsCsv, BadInput) {
                         "e.csv:2: column 'antenna': 'one' is not an integer");
   EXPECT_ERROR_CONTAINS(read_reads_csv(write_text(d + "/f.csv", h + "1.0,A,1,1.0,-60,0\n")),
                         "f.csv:2: freq_hz 0 is not positive");
+  // 2^32 + 1 would wrap round to port 1 in an int.
+  EXPECT_ERROR_CONTAINS(read_reads_csv(write_text(d + "/g.csv", h + "1.0,A,4294967297,1.0,-60,866900000\n")),
+                        "g.csv:2: antenna 4294967297 is not a reader port (0..65535)");
+  EXPECT_ERROR_CONTAINS(read_reads_csv(write_text(d + "/h.csv", h + "1.0,A,-1,1.0,-60,866900000\n")),
+                        "h.csv:2: antenna -1 is not a reader port");
 }
 
 TEST(OdometryCsv, PosesRoundTrip) {
@@ -212,6 +218,8 @@ TEST(AntennasIni, ReadsTheDocumentedExampleAndRejectsBadInput) {
   EXPECT_ERROR_CONTAINS(read_antennas_ini(write_text(d + "/d.ini", "[antenna_1]\nbeam_width_deg=-5\n")),
                         "beam_width_deg must be in (0, 360]");
   EXPECT_ERROR_CONTAINS(read_antennas_ini(write_text(d + "/e.ini", "")), "no [antenna_<port>] section");
+  EXPECT_ERROR_CONTAINS(read_antennas_ini(write_text(d + "/f.ini", "[antenna_1]\nx=0\n[antenna_01]\nx=1\n")),
+                        "f.ini: port 1 is described by two sections");
 }
 
 TEST(TagResultsCsv, RoundTripAndBadInput) {

@@ -54,7 +54,11 @@ core::AntennaMounts read_antennas_ini(const std::string& path) {
     out.push_back(a);
   }
   if (out.empty()) throw Error(path + ": no [antenna_<port>] section");
-  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.port < b.port; });
+  std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.port < b.port; });
+  // [antenna_1] and [antenna_01] are one port: which mount would a read take?
+  for (std::size_t i = 1; i < out.size(); ++i)
+    if (out[i].port == out[i - 1].port)
+      throw Error(path + ": port " + std::to_string(out[i].port) + " is described by two sections");
   return out;
 }
 

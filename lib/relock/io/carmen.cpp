@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <functional>
 #include <sstream>
@@ -94,7 +95,12 @@ std::string read_text(const std::string& path) {
 
 std::vector<float> read_ranges(Words& w, int n) {
   std::vector<float> r(n);
-  for (int i = 0; i < n; ++i) r[i] = static_cast<float>(w.number("a range"));
+  for (int i = 0; i < n; ++i) {
+    const double v = w.number("a range");
+    // Stored as a float: beyond its range it would become infinite.
+    if (std::abs(v) > std::numeric_limits<float>::max()) w.fail("a range beyond a float's range");
+    r[i] = static_cast<float>(v);
+  }
   return r;
 }
 

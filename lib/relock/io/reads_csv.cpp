@@ -18,7 +18,11 @@ std::vector<core::RfidRead> read_reads_csv(const std::string& path) {
     r.t = csv.number(c_t);
     r.epc = csv.field(c_epc);
     if (r.epc.empty()) csv.fail("empty epc");
-    r.antenna = static_cast<int>(csv.integer(c_ant));
+    const long port = csv.integer(c_ant);
+    // Reader ports are small numbers; a value that an int cannot hold would
+    // otherwise wrap round to another port.
+    if (port < 0 || port > 65535) csv.fail("antenna " + csv.field(c_ant) + " is not a reader port (0..65535)");
+    r.antenna = static_cast<int>(port);
     r.phase = csv.number(c_phase);
     if (r.phase < 0.0 || r.phase >= 2.0 * M_PI)
       csv.fail("phase_rad " + csv.field(c_phase) + " is outside [0, 2*pi)");

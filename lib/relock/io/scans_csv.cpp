@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "relock/core/error.h"
@@ -35,6 +36,8 @@ std::vector<ScanRow> read_scans_csv(const std::string& path) {
         csv.fail("ranges: '" + w + "' is not a number");
       }
       if (r < 0.0) csv.fail("ranges: negative range " + w);
+      // Stored as a float: beyond its range it would become infinite.
+      if (r > std::numeric_limits<float>::max()) csv.fail("ranges: " + w + " is beyond a float's range");
       s.ranges.push_back(static_cast<float>(r));
     }
     if (s.ranges.size() < 2) csv.fail("a scan needs at least 2 rays");

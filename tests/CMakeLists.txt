@@ -20,6 +20,7 @@ add_executable(relock_tests
   rfid/phase_relock_test.cpp
   rfid/multipath_test.cpp
   rfid/pose_fit_test.cpp
+  rfid/unwrap_test.cpp
   rfid/corridor_bench_test.cpp
   rfid/tag_localization_test.cpp
   lidar/graph_slam_test.cpp

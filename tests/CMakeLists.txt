@@ -29,6 +29,7 @@ add_executable(relock_tests
   correction/drift_correction_test.cpp
   report/line_plot_test.cpp
   report/map_canvas_test.cpp
+  report/tag_figures_test.cpp
   eval/relations_test.cpp
   eval/trajectory_metrics_test.cpp
   eval/track_agreement_test.cpp

@@ -4,16 +4,16 @@
 # They link the readers' closure of librelock only (the objects a link of
 # fuzz_inputs.cpp against librelock pulls in: the readers, and the option
 # structs' load/validate code of the algorithms a run .ini configures), so
-# that the instrumented clang build compiles 38 of librelock's sources, not
+# that the instrumented clang build compiles 40 of librelock's sources, not
 # all. A source missing here is a link error, never a silent gap.
 set(relock_fuzz_sources
-  core/antenna.cpp core/error.cpp core/files.cpp core/ini_section.cpp core/odometry.cpp core/tag.cpp
+  core/antenna.cpp core/error.cpp core/files.cpp core/ini_section.cpp core/interrupt.cpp core/odometry.cpp core/tag.cpp
   core/trajectory.cpp
   io/antennas_ini.cpp io/carmen.cpp io/csv.cpp io/csv_recording.cpp io/map_loader.cpp io/odometry_csv.cpp
   io/png_file.cpp io/rawlog_info.cpp io/rawlog_reader.cpp io/mrpt_motion_noise.cpp io/rawlog_writer.cpp io/reads_csv.cpp io/scans_csv.cpp
   io/tags_csv.cpp io/tum.cpp
   correction/drift_correction.cpp eval/relations.cpp eval/statistics.cpp pipeline/run_options.cpp
-  rfid/global_start.cpp rfid/holographic.cpp rfid/isar_sar.cpp rfid/pose_fit.cpp rfid/reference_tags.cpp
+  rfid/global_start.cpp rfid/holographic.cpp rfid/isar_sar.cpp rfid/multipath.cpp rfid/pose_fit.cpp rfid/reference_tags.cpp
   rfid/segment_pose_estimator.cpp rfid/tag_estimate.cpp rfid/tag_reads.cpp rfid/unwrap.cpp
   rfid/window_smoother.cpp
   sim/scenario.cpp tracking/filter_options.cpp tracking/fusion_options.cpp)

@@ -60,6 +60,7 @@ void speed() {
   std::normal_distribution<double> noise(0.0, 0.1);
   std::uniform_real_distribution<double> ux(3.0, 7.0), uy(0.3, 1.5);
   std::vector<double> t_relock, t_no_refine, cpu_relock, cpu_no_refine, errors, errors_no_refine, errors_raw;
+  std::size_t status_count[3] = {0, 0, 0};  // located, unreliable, not located (with the refinement)
   rfid::TagReads last;
   Eigen::Vector3d last_tag;
   for (int k = 0; k < 200; ++k) {
@@ -102,6 +103,7 @@ void speed() {
     const auto g = rfid::PhaseReLock().locate(last, 0.8);
     errors_raw.push_back((g.position - tag).norm());
     errors.push_back((e.position - tag).norm());
+    ++status_count[static_cast<int>(e.status)];
   }
   const double relock_median = percentile(t_relock, 0.5);
   rfid::HolographicOptions ho;
@@ -122,6 +124,11 @@ void speed() {
               1e3 * relock_median, 1e3 * percentile(t_relock, 0.95), 1e3 * relock_cpu, 1e3 * percentile(cpu_relock, 0.95),
               percentile(errors, 0.5), 1e3 * percentile(t_no_refine, 0.5), 1e3 * percentile(cpu_no_refine, 0.5),
               percentile(errors_no_refine, 0.5), percentile(errors_raw, 0.5));
+  // Tags near the pass's ends are more than max_range (6 m) from its far
+  // end: not located ("beyond the read range"); the times and errors
+  // above are over all 200, as before.
+  std::printf("phase relock : located / unreliable / not located: %zu / %zu / %zu\n", status_count[0], status_count[1],
+              status_count[2]);
   std::printf("holographic  : %.3f s per tag on a 10 m x 2.5 m grid at 1 cm (CPU %.3f s; %.3f s on all cores), error %.4f m\n",
               holo, holo_cpu, holo_all, (h.position - last_tag).norm());
   std::printf("ratio        : holographic / phase relock = %.0f x wall, %.0f x CPU time (one core each)\n\n",

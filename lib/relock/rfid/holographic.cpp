@@ -37,6 +37,8 @@ struct Prepared {
 Prepared prepare(const TagReads& reads) {
   Prepared p;
   p.n_links = reads.links.size();
+  const std::size_t n = reads.samples.size();
+  p.ax.reserve(n), p.ay.reserve(n), p.az.reserve(n), p.k.reserve(n), p.theta.reserve(n), p.w.reserve(n), p.link.reserve(n);
   for (const auto& s : reads.samples) {
     p.ax.push_back(s.antenna.x());
     p.ay.push_back(s.antenna.y());
@@ -78,47 +80,76 @@ struct Local {
   Eigen::Matrix3d hess = Eigen::Matrix3d::Zero();
 };
 
+// Per link the sums the score and its derivatives need, over the
+// coordinates that are fitted (D = 2: x, y at a known height; D = 3: x, y, z).
+template <int D>
+struct LinkTerms {
+  static constexpr int kPairs = D * (D + 1) / 2;  // entries of a symmetric D x D matrix
+  double X = 0, Y = 0, bx = 0, by = 0;
+  double dX[D] = {}, dY[D] = {};
+  double ax[kPairs] = {}, ay[kPairs] = {};  // sum alpha n n': xx, xy, (xz,) yy, (yz, zz)
+  void add(const LinkTerms& o) {
+    X += o.X, Y += o.Y, bx += o.bx, by += o.by;
+    for (int j = 0; j < D; ++j) dX[j] += o.dX[j], dY[j] += o.dY[j];
+    for (int j = 0; j < kPairs; ++j) ax[j] += o.ax[j], ay[j] += o.ay[j];
+  }
+};
+
+template <int D>
 Local local_score(const Prepared& p, const Eigen::Vector3d& q) {
   // With g g' = k^2 n n' and H = -(k / d) (I - n n'), the second
   // derivatives are d2X = sum (alpha_x n n' + beta_x I) and d2Y = sum
-  // (alpha_y n n' + beta_y I): per read a few scalar products into the six
-  // entries of a symmetric matrix, no 3 x 3 products.
-  struct Link {
-    double X = 0, Y = 0, bx = 0, by = 0;
-    Eigen::Vector3d dX = Eigen::Vector3d::Zero(), dY = Eigen::Vector3d::Zero();
-    std::array<double, 6> ax{}, ay{};  // xx, xy, xz, yy, yz, zz of sum alpha n n'
-  };
-  std::vector<Link> links(p.n_links);
+  // (alpha_y n n' + beta_y I): per read a few scalar products into the
+  // entries of a symmetric matrix, no 3 x 3 products. The reads of a link
+  // come in runs: a run's sums stay in locals (registers) until the link
+  // changes.
+  std::vector<LinkTerms<D>> links(p.n_links);
+  LinkTerms<D> run;
+  int current = -1;
   for (std::size_t i = 0; i < p.k.size(); ++i) {
+    if (p.link[i] != current) {
+      if (current >= 0) links[static_cast<std::size_t>(current)].add(run);
+      run = LinkTerms<D>();
+      current = p.link[i];
+    }
     const double dx = q.x() - p.ax[i], dy = q.y() - p.ay[i], dz = q.z() - p.az[i];
-    const double d = std::max(std::sqrt(dx * dx + dy * dy + dz * dz), 1e-9);
-    const double nx = dx / d, ny = dy / d, nz = dz / d;
+    const double d = std::max(std::sqrt(dx * dx + dy * dy + dz * dz), 1e-9), inv_d = 1.0 / d;
+    const double n[3] = {dx * inv_d, dy * inv_d, dz * inv_d};
     const double k = p.k[i], a = p.theta[i] - k * d;
     const double wc = p.w[i] * std::cos(a), ws = p.w[i] * std::sin(a);
-    const double kk = k * k, kd = k / d;
+    const double kk = k * k, kd = k * inv_d;
     const double alpha_x = -wc * kk - ws * kd, alpha_y = -ws * kk + wc * kd;
-    Link& l = links[static_cast<std::size_t>(p.link[i])];
-    l.X += wc, l.Y += ws;
-    l.bx += ws * kd, l.by -= wc * kd;
+    run.X += wc, run.Y += ws;
+    run.bx += ws * kd, run.by -= wc * kd;
     // g = -k n: dX = -sum ws g = sum ws k n, dY = sum wc g = -sum wc k n.
-    l.dX += Eigen::Vector3d(ws * k * nx, ws * k * ny, ws * k * nz);
-    l.dY -= Eigen::Vector3d(wc * k * nx, wc * k * ny, wc * k * nz);
-    const double nn[6] = {nx * nx, nx * ny, nx * nz, ny * ny, ny * nz, nz * nz};
-    for (int j = 0; j < 6; ++j) l.ax[j] += alpha_x * nn[j], l.ay[j] += alpha_y * nn[j];
+    const double wsk = ws * k, wck = wc * k;
+    for (int j = 0; j < D; ++j) run.dX[j] += wsk * n[j], run.dY[j] -= wck * n[j];
+    int pair = 0;
+    for (int r = 0; r < D; ++r)
+      for (int c = r; c < D; ++c, ++pair) {
+        const double nn = n[r] * n[c];
+        run.ax[pair] += alpha_x * nn, run.ay[pair] += alpha_y * nn;
+      }
   }
-  const auto symmetric = [](const std::array<double, 6>& m, double diagonal) {
-    Eigen::Matrix3d out;
-    out << m[0] + diagonal, m[1], m[2], m[1], m[3] + diagonal, m[4], m[2], m[4], m[5] + diagonal;
+  if (current >= 0) links[static_cast<std::size_t>(current)].add(run);
+  const auto symmetric = [](const double* m, double diagonal) {
+    Eigen::Matrix3d out = Eigen::Matrix3d::Zero();
+    int pair = 0;
+    for (int r = 0; r < D; ++r)
+      for (int c = r; c < D; ++c, ++pair) out(r, c) = out(c, r) = m[pair];
+    for (int r = 0; r < D; ++r) out(r, r) += diagonal;
     return out;
   };
   Local out;
-  for (const Link& l : links) {
+  for (const auto& l : links) {
     const double R = std::hypot(l.X, l.Y);
     out.score += R;
     if (R < 1e-300) continue;
-    const Eigen::Vector3d dR = (l.X * l.dX + l.Y * l.dY) / R;
+    Eigen::Vector3d dXv = Eigen::Vector3d::Zero(), dYv = Eigen::Vector3d::Zero();
+    for (int j = 0; j < D; ++j) dXv[j] = l.dX[j], dYv[j] = l.dY[j];
+    const Eigen::Vector3d dR = (l.X * dXv + l.Y * dYv) / R;
     out.grad += dR;
-    out.hess += (l.dX * l.dX.transpose() + l.dY * l.dY.transpose() + l.X * symmetric(l.ax, l.bx) +
+    out.hess += (dXv * dXv.transpose() + dYv * dYv.transpose() + l.X * symmetric(l.ax, l.bx) +
                  l.Y * symmetric(l.ay, l.by)) / R -
                 dR * dR.transpose() / R;
   }
@@ -176,7 +207,8 @@ std::pair<Eigen::Vector3d, double> Holographic::refine(const TagReads& reads, co
   using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;
   using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1>;
   Eigen::Vector3d x = start;
-  Local cur = local_score(p, x);
+  const auto evaluate = [&](const Eigen::Vector3d& at) { return fit_height ? local_score<3>(p, at) : local_score<2>(p, at); };
+  Local cur = evaluate(x);
   double damping = 0.0;
   for (int iter = 0; iter < 100; ++iter) {
     const Small H = cur.hess.topLeftCorner(dim, dim);
@@ -193,7 +225,16 @@ std::pair<Eigen::Vector3d, double> Holographic::refine(const TagReads& reads, co
     if (!(moved >= 1e-6)) break;  // 1 um: far below any error a phase fit has
     Eigen::Vector3d trial = x;
     trial.head(dim) += dx;
-    const Local next = local_score(p, trial);
+    if (moved < 1e-5 && eig.eigenvalues().minCoeff() > 0) {
+      // Under 10 um from the peak of a concave score the quadratic model is
+      // exact far below any error a phase fit has: the step is an ascent
+      // (dx' g > 0) and the last one, taken without another pass over the
+      // reads; the score returned is the model's.
+      const double predicted = cur.score + g.dot(dx) + 0.5 * dx.dot(H * dx);
+      x = trial, cur.score = std::max(predicted, cur.score);
+      break;
+    }
+    const Local next = evaluate(trial);
     if (next.score >= cur.score) {
       x = trial, cur = next;
       damping = mu * 0.1;

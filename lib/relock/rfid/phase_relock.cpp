@@ -29,7 +29,13 @@ struct Problem {
   int dim = 2;
   double z = 0.0;  // fixed height when dim == 2
   std::vector<double> lower, upper;  // box bounds of the fitted coordinates
-  mutable std::vector<double> residual, distance, link_sum, link_weight, offset;
+  mutable std::vector<double> residual, distance, link_sum, link_weight;
+  struct LinkSums {
+    bool started = false;
+    double shift = 0, w = 0, wr = 0, wrr = 0;
+    double wru[3] = {0, 0, 0}, wu[3] = {0, 0, 0};
+  };
+  mutable std::vector<LinkSums> sums;
 
   void add(std::size_t i, double th) {
     const PhaseSample& s = reads->samples[i];
@@ -39,6 +45,10 @@ struct Problem {
     weight.push_back(s.weight);
     ax.push_back(s.antenna.x()), ay.push_back(s.antenna.y()), az.push_back(s.antenna.z());
     link.push_back(s.link);
+  }
+  void reserve(std::size_t n) {
+    sample.reserve(n), theta.reserve(n), wavenumber.reserve(n), weight.reserve(n);
+    ax.reserve(n), ay.reserve(n), az.reserve(n), link.reserve(n);
   }
   void pop(std::size_t n) {
     const std::size_t m = sample.size() - n;
@@ -80,24 +90,58 @@ struct Problem {
       if (link_weight[l] > 0) c[l] = -link_sum[l] / link_weight[l];
   }
 
+  // The cost at x with every link's offset at its optimum, and its
+  // gradient, in one pass over the reads: with r = k d - theta' and per link
+  // W = sum w, A = sum w r, B = sum w r^2, the optimal offset is -A / W and
+  // the cost sum_l (B - A^2 / W); since the residuals of a link sum to zero
+  // at that offset, the gradient is 2 sum_l (sum w r u - (A / W) sum w u),
+  // u = k (p - a) / d. r is taken relative to the link's first read (its
+  // offset absorbs any constant), so that the sums stay small and B - A^2 / W
+  // loses no precision when the phases are hundreds of radians.
   double cost(const double* x, double* grad) const {
     const Eigen::Vector3d p = point(x);
-    offsets(p, offset);
-    double f = 0.0, gx = 0.0, gy = 0.0, gz = 0.0;
+    sums.assign(n_links, LinkSums());
+    // The reads of a link come in runs (a segment at a time): the sums of
+    // the current run are kept in locals and added to the link's on a change.
+    LinkSums run;
+    int current = -1;
+    const auto flush = [&] {
+      if (current < 0) return;
+      LinkSums& l = sums[static_cast<std::size_t>(current)];
+      l.w += run.w, l.wr += run.wr, l.wrr += run.wrr;
+      for (int k = 0; k < 3; ++k) l.wru[k] += run.wru[k], l.wu[k] += run.wu[k];
+    };
     for (std::size_t i = 0; i < sample.size(); ++i) {
-      const double e = residual[i] + offset[link[i]];
-      f += weight[i] * e * e;
+      const double dx = p.x() - ax[i], dy = p.y() - ay[i], dz = p.z() - az[i];
+      const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+      const double r = wavenumber[i] * d - theta[i];
+      if (link[i] != current) {
+        flush();
+        current = link[i];
+        LinkSums& l = sums[static_cast<std::size_t>(current)];
+        if (!l.started) l.started = true, l.shift = r;
+        run = LinkSums();
+        run.shift = l.shift;
+      }
+      const double rho = r - run.shift, w = weight[i], wr = w * rho;
+      run.w += w, run.wr += wr, run.wrr += wr * rho;
       if (grad) {
-        // The offsets' own derivative terms sum to zero per link (they are optimal).
-        const double a = 2.0 * weight[i] * e * wavenumber[i] / std::max(distance[i], 1e-9);
-        gx += a * (p.x() - ax[i]), gy += a * (p.y() - ay[i]), gz += a * (p.z() - az[i]);
+        const double a = w * wavenumber[i] / std::max(d, 1e-9), ar = a * rho;
+        run.wru[0] += ar * dx, run.wru[1] += ar * dy, run.wru[2] += ar * dz;
+        run.wu[0] += a * dx, run.wu[1] += a * dy, run.wu[2] += a * dz;
       }
     }
-    if (grad) {
-      grad[0] = gx, grad[1] = gy;
-      if (dim == 3) grad[2] = gz;
+    flush();
+    double f = 0.0, g[3] = {0.0, 0.0, 0.0};
+    for (const LinkSums& l : sums) {
+      if (!(l.w > 0)) continue;
+      const double mean = l.wr / l.w;
+      f += l.wrr - mean * l.wr;
+      for (int k = 0; k < 3; ++k) g[k] += 2.0 * (l.wru[k] - mean * l.wu[k]);
     }
-    return f;
+    if (grad)
+      for (int k = 0; k < dim; ++k) grad[k] = g[k];
+    return std::max(f, 0.0);
   }
 };
 
@@ -200,9 +244,11 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
   };
   if (reads.links.size() < o_.min_links) return not_located("too few links");
   const std::vector<PhaseSegment> segs = segment_phase(reads, o_.segmentation);
-  std::size_t in_segments = 0;
-  for (const auto& s : segs)
+  std::size_t in_segments = 0, in_segment_samples = 0;
+  for (const auto& s : segs) {
+    in_segment_samples += s.index.size();
     for (std::size_t i : s.index) in_segments += reads.samples[i].n_reads;
+  }
   if (in_segments < o_.min_reads) return not_located("too few reads in gap-free segments");
   est.n_segments = segs.size();
 
@@ -240,6 +286,10 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
     pb.z = z;
     pb.lower.assign(box_lo.data(), box_lo.data() + dim);
     pb.upper.assign(box_hi.data(), box_hi.data() + dim);
+    // Every segment's reads, and a trial segment's at most once more.
+    std::size_t largest = 0;
+    for (const auto& s : segs) largest = std::max(largest, s.index.size());
+    pb.reserve(in_segment_samples + largest);
     for (std::size_t i = 0; i < s0.index.size(); ++i) pb.add(s0.index[i], s0.phase[i]);
     std::vector<bool> link_active(reads.links.size(), false);
     link_active[s0.link] = true;
@@ -263,6 +313,7 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
       coarse.reads = pb.reads, coarse.n_links = pb.n_links, coarse.dim = pb.dim, coarse.z = pb.z;
       coarse.lower = pb.lower, coarse.upper = pb.upper;
       const std::size_t m = std::max<std::size_t>(1, s0.index.size() / o_.start_samples);
+      coarse.reserve(s0.index.size() / m + 1);
       for (std::size_t i = 0; i < s0.index.size(); i += m) coarse.add(s0.index[i], s0.phase[i]);
       Fit behind;
       behind.cost = std::numeric_limits<double>::infinity();
@@ -284,7 +335,13 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
         const Fit f = fit(coarse, closest.antenna + q, o_.max_evaluations, 1e-4);
         best = in_front(f) || f.cost < behind.cost ? f : behind;
       }
-      best = fit(pb, best.p, o_.max_evaluations);
+      // The winner is fitted on all of the segment's reads, unless what
+      // follows re-optimizes from it anyway: the fit of every segment that
+      // joins, or the coherent refinement (at a known height; a fitted
+      // height is decided on this fit's covariance). Fitting it twice over
+      // the same reads was a fifth of a single-segment tag's time.
+      const bool polished_later = segs.size() > 1 || (o_.coherent_window > 0 && dim == 2);
+      if (!polished_later) best = fit(pb, best.p, o_.max_evaluations);
     }
     // The other segments, nearest in time first.
     std::vector<std::size_t> order;
@@ -418,10 +475,14 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
   // Where no antenna that read the tag could have read it: not a result.
   {
     double farthest = 0.0, facing = 0.0, total = 0.0;
+    // An antenna's boresight changes little from read to read (not at all on
+    // a straight pass): its direction is recomputed only when it changes.
+    double heading = std::numeric_limits<double>::quiet_NaN(), cos_h = 0.0, sin_h = 0.0;
     for (const auto& s : reads.samples) {
       const Eigen::Vector3d to_tag = best.p - s.antenna;
       farthest = std::max(farthest, to_tag.norm());
-      facing += s.weight * (to_tag.x() * std::cos(s.boresight) + to_tag.y() * std::sin(s.boresight) >= 0);
+      if (s.boresight != heading) heading = s.boresight, cos_h = std::cos(heading), sin_h = std::sin(heading);
+      facing += s.weight * (to_tag.x() * cos_h + to_tag.y() * sin_h >= 0);
       total += s.weight;
     }
     if (farthest > o_.max_range)

@@ -77,7 +77,9 @@ struct Bin {
     p.antenna = antenna / m;
     p.span = last_t - first->t;
     p.theta = wrap_phase(std::atan2(sin_sum, cos_sum));
-    p.boresight = core::wrap_to_pi(first->boresight + bore_offset / m);
+    // The same boresight throughout (a straight pass) needs no reduction.
+    const double bore = first->boresight + bore_offset / m;
+    p.boresight = bore > -M_PI && bore <= M_PI ? bore : core::wrap_to_pi(bore);
     p.rssi = rssi / m;
     p.n_reads = n;
     // -2 ln R is the variance of a wrapped normal whose mean resultant
@@ -94,11 +96,12 @@ struct Bin {
 
 TagReads compress_reads(const TagReads& reads, const ReadCompressionOptions& o) {
   std::vector<Bin> open(reads.links.size());
+  std::vector<double> length(reads.links.size());  // each link's bin length, m
+  for (std::size_t l = 0; l < reads.links.size(); ++l) length[l] = o.bin_wavelengths * wavelength(reads.links[l].freq);
   std::vector<PhaseSample> out;
   for (const auto& s : reads.samples) {
     Bin& b = open[s.link];
-    const double length = o.bin_wavelengths * wavelength(reads.links[s.link].freq);
-    if (b.n > 0 && (s.travel - b.start_travel >= length || s.t - b.last_t > o.max_gap_s)) {
+    if (b.n > 0 && (s.travel - b.start_travel >= length[s.link] || s.t - b.last_t > o.max_gap_s)) {
       out.push_back(b.sample(o));
       b = Bin();
     }

@@ -11,8 +11,9 @@ std::vector<double> unwrap_phase(const std::vector<double>& wrapped) {
   double offset = 0.0;
   for (std::size_t i = 0; i < wrapped.size(); ++i) {
     if (i > 0) {
+      // A step within (-pi, pi] is its own reduction: no remainder() call.
       const double step = wrapped[i] - wrapped[i - 1];
-      offset += core::wrap_to_pi(step) - step;
+      if (!(step > -M_PI && step <= M_PI)) offset += core::wrap_to_pi(step) - step;
     }
     out[i] = wrapped[i] + offset;
   }

@@ -4,7 +4,8 @@
 // side-by-side figures; docs/BENCHMARKS.md records them with this command.
 //
 //   relock_tag_bench [--speed] [--adarf DIR] [--corridor RAWLOG_BASE]
-//                    [--adarf-raw DIR [--out /tmp/relock_adarf_raw] [--no-variants | --relock-only] [--split D1_test]]
+//                    [--adarf-raw DIR [--out /tmp/relock_adarf_raw] [--no-variants | --relock-only] [--split D1_test]
+//                                 [--grid-origins]]
 #include <opencv2/core/utility.hpp>
 
 #include <algorithm>
@@ -314,7 +315,7 @@ void adarf(const std::string& root) {
 // the figures are those of `relock tags`. Per-tag rows (with Phase
 // ReLock's diagnostics, for the reliability calibration) go to OUT/per_tag.csv.
 void adarf_raw(const std::string& root, const fs::path& out, std::size_t n_variants_kept,
-               const std::vector<std::string>& splits) {
+               const std::vector<std::string>& splits, bool grid_origins) {
   std::printf("== AdaRF, every raw read through relock tags' code path (%s -> %s)\n", root.c_str(), out.c_str());
   const auto truth = bench::adarf::read_truth(root + "/ground_truth_tags.csv");
   const fs::path tmp = bench::adarf::extract_folder("relock_adarf_extract");
@@ -345,9 +346,28 @@ void adarf_raw(const std::string& root, const fs::path& out, std::size_t n_varia
   variants.push_back({"relock-equal-no-refine", "relock", {}});
   variants.back().o.compression.floor_phase_std = 1e3;
   variants.back().o.relock.coherent_window = 0.0;
+  // Bins weighted as their raw reads would be in a coherent sum over every
+  // read (weight ~ n / phase variance: the floor that averaging cannot
+  // remove set to ~0), for Phase ReLock and the holographic search alike.
+  variants.push_back({"relock-read-weights", "relock", {}});
+  variants.back().o.compression.floor_phase_std = 1e-3;
+  variants.push_back({"holographic-read-weights", "holographic", {}});
+  variants.back().o.method = rfid::TagMethod::kHolographic;
+  variants.back().o.compression.floor_phase_std = 1e-3;
   variants.resize(std::min(variants.size(), n_variants_kept));
   const std::size_t n_variants = variants.size();
   std::map<std::string, std::vector<Stats>> per_split;
+  // --grid-origins: the holographic grid's lattice shifted by a fraction of
+  // its spacing (kShifts x kShifts origins), and Phase ReLock's estimate
+  // rounded to the default lattice. The default lattice starts at the
+  // antenna positions, and AdaRF's antenna stops (x = 0.02 i m, y = 0) and
+  // tag rows (whole centimetres) lie on one lattice: its cells pass through
+  // the true positions. Each shifted grid is searched in a 0.6 m square
+  // around the default grid's best cell (the same lobe; the exhaustive
+  // search over the default region costs ~0.3 s a tag).
+  constexpr int kShifts = 4;
+  std::map<std::string, std::vector<std::vector<double>>> shifted_err;  // split -> origin -> errors
+  std::map<std::string, std::vector<double>> snapped_err;               // split -> Phase ReLock on the lattice
   for (const auto& ex : bench::adarf::list_experiments(root, splits)) {
     const auto t = truth.find(ex.key());
     if (t == truth.end()) continue;
@@ -377,6 +397,28 @@ void adarf_raw(const std::string& root, const fs::path& out, std::size_t n_varia
       for (const auto& r : results) {
         if (!r.tag.has_xy()) continue;
         const auto& e = r.estimate;
+        if (grid_origins && (v.name == "holographic" || v.name == "relock") && e.status != rfid::TagStatus::kNotLocated) {
+          const auto c = compressed.find(r.tag.epc);
+          const Eigen::Vector2d truth(*r.tag.x, *r.tag.y);
+          const double step = v.o.holographic.spacing;
+          if (v.name == "relock") {
+            const rfid::SearchRegion region = rfid::default_region(c->second, v.o.holographic.range);
+            const Eigen::Vector2d on(region.x0 + step * std::round((e.position.x() - region.x0) / step),
+                                     region.y0 + step * std::round((e.position.y() - region.y0) / step));
+            snapped_err[ex.split].push_back((on - truth).norm());
+          } else {
+            auto& by_origin = shifted_err[ex.split];
+            by_origin.resize(kShifts * kShifts);
+            rfid::HolographicOptions ho = v.o.holographic;
+            const rfid::Holographic holo(ho);
+            for (int i = 0; i < kShifts * kShifts; ++i) {
+              const double ox = step * (i % kShifts) / kShifts, oy = step * (i / kShifts) / kShifts;
+              const double x0 = e.position.x() - 0.3 + ox, y0 = e.position.y() - 0.3 + oy;
+              const auto h = holo.locate(c->second, e.position.z(), {x0, y0, x0 + 0.6, y0 + 0.6});
+              by_origin[i].push_back((h.position.head<2>() - truth).norm());
+            }
+          }
+        }
         st.time.push_back(r.seconds);
         st.reads += e.n_reads;
         double farthest = 0.0;
@@ -436,6 +478,26 @@ void adarf_raw(const std::string& root, const fs::path& out, std::size_t n_varia
                 percentile(st[0].err_located, 0.5), st[0].err_located.size(), percentile(st[0].err_unreliable, 0.5),
                 st[0].err_unreliable.size());
     for (const auto& [why, n] : st[0].reasons) std::printf("    %4zu  %s\n", n, why.c_str());
+    if (const auto g = shifted_err.find(split); g != shifted_err.end()) {
+      std::vector<double> medians;
+      std::printf("  holographic median by grid origin (shift in mm, x y):");
+      for (std::size_t i = 0; i < g->second.size(); ++i) {
+        medians.push_back(percentile(g->second[i], 0.5));
+        std::printf("%s %.1f %.1f: %.4f", i ? "," : "", 10.0 * static_cast<double>(i % kShifts) / kShifts,
+                    10.0 * static_cast<double>(i / kShifts) / kShifts, medians.back());
+      }
+      std::printf("\n  holographic median over the %zu origins: min %.4f, mean %.4f, max %.4f m; mean over origins %.4f m\n",
+                  medians.size(), *std::min_element(medians.begin(), medians.end()), mean(medians),
+                  *std::max_element(medians.begin(), medians.end()),
+                  [&] {
+                    double m = 0;
+                    for (const auto& e : g->second) m += mean(e);
+                    return m / g->second.size();
+                  }());
+    }
+    if (const auto sn = snapped_err.find(split); sn != snapped_err.end())
+      std::printf("  phase relock rounded to the default grid's lattice: median %.4f m, mean %.4f m (unrounded %.4f / %.4f)\n",
+                  percentile(sn->second, 0.5), mean(sn->second), percentile(st[0].err, 0.5), mean(st[0].err));
   }
   std::printf("\n");
 }
@@ -511,7 +573,8 @@ int main(int argc, char** argv) {
               : std::find(args.begin(), args.end(), "--no-variants") != args.end() ? 3
                                                                                    : 100,
               value("--split").empty() ? std::vector<std::string>{"D1_test", "D2_test", "D2_train"}
-                                       : std::vector<std::string>{value("--split")});
+                                       : std::vector<std::string>{value("--split")},
+              std::find(args.begin(), args.end(), "--grid-origins") != args.end());
   if (!ad.empty() && fs::exists(ad)) adarf(ad);
   const std::string cb = all ? "rawlogs/corridor_bench" : value("--corridor");
   if (!cb.empty() && fs::exists(cb + ".rawlog")) corridor(cb);

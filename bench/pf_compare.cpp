@@ -5,6 +5,9 @@
 //   relock_pf_compare [--particles N]      (datasets from mrpt-common)
 #include <mrpt/maps/COccupancyGridMap2D.h>
 #include <mrpt/obs/CObservation2DRangeScan.h>
+#include <sys/resource.h>
+
+#include <ctime>
 
 #include <chrono>
 #include <cmath>
@@ -80,9 +83,22 @@ std::string map_from_gt(const std::vector<io::RawlogEvent>& ev, const core::Traj
 
 struct Result {
   std::optional<eval::TrajectoryErrors> err;
-  double seconds = 0, step_seconds = 0;
+  double seconds = 0, step_seconds = 0, cpu_seconds = 0;
   std::size_t steps = 0;
 };
+
+// User + system time of this process's waited-for children so far.
+double children_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_CHILDREN, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
 
 Result run_pf_localization(const std::string& rawlog, const std::string& map, const core::Pose2D& start,
                            const tracking::FilterOptions& o, const std::vector<double>& scans, std::size_t pair_offset,
@@ -121,9 +137,11 @@ Result run_pf_localization(const std::string& rawlog, const std::string& map, co
   const fs::path cfg = dir / "pf-localization.ini";
   std::ofstream(cfg) << ini;
   const auto t0 = std::chrono::steady_clock::now();
+  const double cpu0 = children_cpu_seconds();
   const int rc = std::system(("pf-localization '" + cfg.string() + "' </dev/null >'" + (dir / "pf.out").string() + "' 2>&1").c_str());
   Result res;
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  res.cpu_seconds = children_cpu_seconds() - cpu0;  // the shell and pf-localization
   if (rc != 0) {
     std::printf("pf-localization failed (exit %d), see %s\n", rc, (dir / "pf.out").c_str());
     return res;
@@ -172,23 +190,27 @@ void compare(const std::string& name, const std::string& rawlog, const std::stri
 
   const Result pf = run_pf_localization(rawlog, map, start, o, scans, pair_offset, gt, dir);
   auto grid = io::load_occupancy_grid(map).grid;
+  const double cpu0 = thread_cpu_seconds();
   tracking::ParticleFilterTracker lidar("lidar", grid, o, start);
   for (const auto& ev : events) lidar.process(ev);
+  const double cpu = thread_cpu_seconds() - cpu0;  // the tracker's set-up (likelihood table, ICP map) and updates
   const auto mine = eval::trajectory_errors(lidar.trajectory(), gt);
   std::printf("== %s (%zu scans, %u particles, LF stdHit %.2f, decimation %u)\n", name.c_str(), scans.size(), particles,
               o.lf_std_hit, o.lf_decimation);
-  std::printf("%-16s %12s %12s %12s %14s\n", "", "mean err m", "p95 err m", "rmse m", "wall time s");
+  std::printf("%-16s %12s %12s %12s %14s %12s\n", "", "mean err m", "p95 err m", "rmse m", "wall time s", "cpu time s");
   if (pf.err)
-    std::printf("%-16s %12.3f %12.3f %12.3f %14.2f (process; its filter steps alone %.2f s, %zu steps)\n",
-                "pf-localization", pf.err->ate_mean, pf.err->ate_p95, pf.err->ate_rmse, pf.seconds, pf.step_seconds,
-                pf.steps);
+    std::printf("%-16s %12.3f %12.3f %12.3f %14.2f %12.2f (process; its filter steps alone %.2f s, %zu steps)\n",
+                "pf-localization", pf.err->ate_mean, pf.err->ate_p95, pf.err->ate_rmse, pf.seconds, pf.cpu_seconds,
+                pf.step_seconds, pf.steps);
   if (mine)
-    std::printf("%-16s %12.3f %12.3f %12.3f %14.2f (tracker, %zu relocalizations)\n", "relock lidar", mine->ate_mean,
-                mine->ate_p95, mine->ate_rmse, lidar.report().seconds, lidar.report().relocalizations);
+    std::printf("%-16s %12.3f %12.3f %12.3f %14.2f %12.2f (tracker, %zu relocalizations)\n", "relock lidar",
+                mine->ate_mean, mine->ate_p95, mine->ate_rmse, lidar.report().seconds, cpu,
+                lidar.report().relocalizations);
   if (pf.err && mine)
-    std::printf("ratio relock / pf-localization: mean error %.2f, p95 error %.2f, time %.2f (vs its filter steps %.2f)\n\n",
+    std::printf("ratio relock / pf-localization: mean error %.2f, p95 error %.2f, wall time %.2f, cpu time %.2f "
+                "(wall vs its filter steps %.2f)\n\n",
                 mine->ate_mean / pf.err->ate_mean, mine->ate_p95 / pf.err->ate_p95, lidar.report().seconds / pf.seconds,
-                lidar.report().seconds / std::max(pf.step_seconds, 1e-9));
+                cpu / std::max(pf.cpu_seconds, 1e-9), lidar.report().seconds / std::max(pf.step_seconds, 1e-9));
 }
 
 }  // namespace

@@ -36,6 +36,7 @@ add_library(relock STATIC
   relock/eval/statistics.cpp
   relock/eval/trajectory_metrics.cpp
   relock/lidar/graph_slam.cpp
+  relock/lidar/distance_transform.cpp
   relock/lidar/icp_matcher.cpp
   relock/lidar/icp_slam.cpp
   relock/lidar/likelihood_grid.cpp

@@ -6,6 +6,7 @@
 #include <mrpt/poses/CPose3D.h>
 
 #include <cmath>
+#include <random>
 
 #include "relock/io/map_loader.h"
 
@@ -79,6 +80,59 @@ TEST(LikelihoodGrid, AGridOffWholeCellsKeepsItsCellsAndItsPeak) {
   const auto [dx, dy] = likelihood_optimum(*grown, ox + 1.37, oy + 1.21);
   EXPECT_LE(std::abs(dx), 0.005);
   EXPECT_LE(std::abs(dy), 0.005);
+}
+
+// The table behind likelihood_grid's field gives MRPT's own value (to 4 ulps): the
+// same grid copied into a plain COccupancyGridMap2D is the reference, at
+// poses all over the map and off it (the off-map value), for several sets
+// of likelihood options changed after the first call (the table follows).
+TEST(LikelihoodGrid, TheFieldGivesMrptsLikelihoodAtEveryPoseAndOption) {
+  mrpt::maps::COccupancyGridMap2D room(-2, 3, -1, 2.5, 0.05f);
+  room.fill(1.0f);
+  const int nx = static_cast<int>(room.getSizeX()), ny = static_cast<int>(room.getSizeY());
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j) {
+      if (i == 0 || j == 0 || i == nx - 1 || j == ny - 1 || (i == 40 && j > 20 && j < 50)) room.setCell(i, j, 0.0f);
+      if (i > 70 && j > 40) room.setCell(i, j, 0.5f);              // unknown: neither wall nor free
+      if (i > 10 && i < 14 && j > 10 && j < 13) room.setCell(i, j, 0.35f);  // occupied only to the field (< 0.5)
+    }
+  auto field = likelihood_grid(room);
+  mrpt::obs::CObservation2DRangeScan scan;
+  scan.aperture = 2 * M_PI;
+  scan.maxRange = 8;
+  scan.resizeScan(361);
+  field->laserScanSimulator(scan, mrpt::poses::CPose2D(0.3, 0.4, 0.2), 0.5f, 361, 0.01f, 1, 0);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> ux(-3, 4), uy(-2, 3.5), uyaw(-M_PI, M_PI);
+  struct Options {
+    float std_hit, max_corr;
+    unsigned decimation;
+    bool square;
+  };
+  for (const auto& o : {Options{0.05f, 0.3f, 1, false}, Options{0.1f, 0.3f, 10, false}, Options{0.2f, 0.5f, 4, false},
+                        Options{0.1f, 0.23f, 3, true}}) {
+    // A plain copy computes as MRPT does; a fresh one per set of options,
+    // since MRPT's own cache does not follow a change of options.
+    mrpt::maps::COccupancyGridMap2D reference(*likelihood_grid(room));
+    for (auto* g : {field.get(), &reference}) {
+      auto& lo = g->likelihoodOptions;
+      lo.likelihoodMethod = mrpt::maps::COccupancyGridMap2D::lmLikelihoodField_Thrun;
+      lo.LF_stdHit = o.std_hit;
+      lo.LF_maxCorrsDistance = o.max_corr;
+      lo.LF_decimation = o.decimation;
+      lo.LF_useSquareDist = o.square;
+    }
+    for (int k = 0; k < 400; ++k) {
+      // Near the true pose (the values that matter) and anywhere, off the map too.
+      const mrpt::poses::CPose3D at = k % 2 ? mrpt::poses::CPose3D(0.3 + 0.2 * (ux(rng) - 0.5) / 3.5,
+                                                                     0.4 + 0.2 * (uy(rng) - 0.75) / 2.75, 0,
+                                                                     0.2 + 0.1 * uyaw(rng) / M_PI, 0, 0)
+                                            : mrpt::poses::CPose3D(ux(rng), uy(rng), 0, uyaw(rng), 0, 0);
+      const double want = reference.computeObservationLikelihood(scan, at);
+      const double got = field->computeObservationLikelihood(scan, at);
+      ASSERT_DOUBLE_EQ(got, want) << "stdHit " << o.std_hit << " pose " << at;
+    }
+  }
 }
 
 }  // namespace

@@ -18,6 +18,15 @@ constexpr int kLikelihoodMarginCells = 2;
 /// room's border, a cropped map) would pull every pose one cell towards
 /// -x / -y: the 4-5 cm bias relock's lidar tracker had on every simulated map.
 /// The copy keeps the source's corner exactly, on whole cells or not.
+///
+/// Its computeObservationLikelihood, for a 2D scan with MRPT's
+/// lmLikelihoodField_Thrun (the particle filter's weights), gives MRPT's
+/// value from a table of log-likelihoods built once per map and set of
+/// likelihood options (an exact distance transform of the occupied cells),
+/// with the pose's sine and cosine taken once per call, not once per point:
+/// a flat lookup per scan point in place of MRPT's per-point sincos, log
+/// and lazily filled cache. The copy must not be edited after its first
+/// likelihood (the table would be stale); other methods are MRPT's own.
 std::shared_ptr<mrpt::maps::COccupancyGridMap2D> likelihood_grid(const mrpt::maps::COccupancyGridMap2D& grid,
                                                                  int margin = kLikelihoodMarginCells);
 

@@ -21,6 +21,7 @@
 #include "relock/eval/trajectory_metrics.h"
 #include "relock/io/map_loader.h"
 #include "relock/io/rawlog_reader.h"
+#include "relock/lidar/likelihood_grid.h"
 #include "relock/tracking/particle_filter_tracker.h"
 
 using namespace relock;
@@ -170,6 +171,45 @@ Result run_pf_localization(const std::string& rawlog, const std::string& map, co
   return res;
 }
 
+// The likelihood field, the filter's cost per particle, against MRPT's own
+// in this process: on every scan of the run at 200 poses around the true
+// one, relock's table (likelihood_grid) and a plain copy of the same grid
+// (MRPT's computation), with the filter's likelihood options.
+void likelihood_speed(const std::vector<io::RawlogEvent>& events, const core::Trajectory& gt,
+                      const mrpt::maps::COccupancyGridMap2D& map, const tracking::FilterOptions& o) {
+  auto table = lidar::likelihood_grid(map);
+  mrpt::maps::COccupancyGridMap2D plain(*lidar::likelihood_grid(map));
+  for (auto* g : {table.get(), &plain}) {
+    auto& lo = g->likelihoodOptions;
+    lo.likelihoodMethod = mrpt::maps::COccupancyGridMap2D::lmLikelihoodField_Thrun;
+    lo.LF_stdHit = static_cast<float>(o.lf_std_hit);
+    lo.LF_decimation = o.lf_decimation;
+    lo.LF_maxCorrsDistance = static_cast<float>(o.lf_max_corr_distance);
+  }
+  double t_table = 0, t_plain = 0, worst = 0;
+  std::size_t scans = 0;
+  for (const auto& e : events) {
+    const auto* s = std::get_if<io::ScanEvent>(&e);
+    if (!s) continue;
+    const auto p = gt.interpolate(s->t);
+    if (!p) continue;
+    ++scans;
+    double sum[2] = {0, 0};
+    for (int which = 0; which < 2; ++which) {
+      const mrpt::maps::COccupancyGridMap2D& g = which == 0 ? *table : plain;
+      const double t0 = thread_cpu_seconds();
+      for (int k = 0; k < 200; ++k)
+        sum[which] += g.computeObservationLikelihood(
+            *s->scan, mrpt::poses::CPose3D(p->x + 0.001 * (k % 20), p->y + 0.002 * (k / 20), 0, p->yaw, 0, 0));
+      (which == 0 ? t_table : t_plain) += thread_cpu_seconds() - t0;
+    }
+    worst = std::max(worst, std::abs(sum[0] - sum[1]) / std::max(1.0, std::abs(sum[1])));
+  }
+  std::printf("likelihood field, %zu scans x 200 poses, cpu: relock's table %.3f s (its first call builds it), "
+              "MRPT's %.3f s, ratio %.2f; largest relative difference %.1e\n",
+              scans, t_table, t_plain, t_table / std::max(t_plain, 1e-9), worst);
+}
+
 void compare(const std::string& name, const std::string& rawlog, const std::string& gt_file, std::string map,
              unsigned particles) {
   const fs::path dir = fs::temp_directory_path() / ("relock_pf_compare_" + name);
@@ -211,6 +251,8 @@ void compare(const std::string& name, const std::string& rawlog, const std::stri
                 "(wall vs its filter steps %.2f)\n\n",
                 mine->ate_mean / pf.err->ate_mean, mine->ate_p95 / pf.err->ate_p95, lidar.report().seconds / pf.seconds,
                 cpu / std::max(pf.cpu_seconds, 1e-9), lidar.report().seconds / std::max(pf.step_seconds, 1e-9));
+  likelihood_speed(events, gt, *grid, o);
+  std::printf("\n");
 }
 
 }  // namespace

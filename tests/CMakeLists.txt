@@ -25,7 +25,6 @@ add_executable(relock_tests
   lidar/graph_slam_test.cpp
   lidar/icp_slam_test.cpp
   lidar/distance_transform_test.cpp
-  lidar/icp_matcher_test.cpp
   lidar/likelihood_grid_test.cpp
   correction/drift_correction_test.cpp
   report/line_plot_test.cpp

@@ -28,11 +28,6 @@ struct IcpOptions {
   double curvature_step_xy = 0.1;                 // m, finite-difference step (two 5 cm cells)
   double curvature_step_yaw = 2.0 * M_PI / 180;
   double min_information = 1e-4;                  // below: a direction without information (variance 1e4)
-  // Each scan point's nearest map point from the grid's cells (rings of
-  // cells, a distance transform; see icp_matcher.cpp), or from MRPT's
-  // kd-tree over the same points: the same answer, the kd-tree 2-3x slower
-  // per ICP (kept as the reference for tests and benchmarks).
-  bool grid_matching = true;
 };
 
 /// The covariance of a scan's pose on the grid from the curvature of the
@@ -44,7 +39,7 @@ Eigen::Matrix3d likelihood_covariance(const mrpt::maps::COccupancyGridMap2D& gri
                                       const IcpOptions& options);
 
 /// Scan-to-map alignment with MRPT's CICP: the occupied cells of the grid
-/// (p(free) < 0.3) form the reference point cloud.
+/// form the reference point cloud.
 class IcpMatcher {
  public:
   IcpMatcher(const mrpt::maps::COccupancyGridMap2D& grid, IcpOptions options);

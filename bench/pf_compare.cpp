@@ -5,6 +5,9 @@
 //   relock_pf_compare [--particles N]      (datasets from mrpt-common)
 #include <mrpt/maps/COccupancyGridMap2D.h>
 #include <mrpt/obs/CObservation2DRangeScan.h>
+#include <sys/resource.h>
+
+#include <ctime>
 
 #include <chrono>
 #include <cmath>
@@ -18,6 +21,7 @@
 #include "relock/eval/trajectory_metrics.h"
 #include "relock/io/map_loader.h"
 #include "relock/io/rawlog_reader.h"
+#include "relock/lidar/likelihood_grid.h"
 #include "relock/tracking/particle_filter_tracker.h"
 
 using namespace relock;
@@ -80,9 +84,22 @@ std::string map_from_gt(const std::vector<io::RawlogEvent>& ev, const core::Traj
 
 struct Result {
   std::optional<eval::TrajectoryErrors> err;
-  double seconds = 0, step_seconds = 0;
+  double seconds = 0, step_seconds = 0, cpu_seconds = 0;
   std::size_t steps = 0;
 };
+
+// User + system time of this process's waited-for children so far.
+double children_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_CHILDREN, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
 
 Result run_pf_localization(const std::string& rawlog, const std::string& map, const core::Pose2D& start,
                            const tracking::FilterOptions& o, const std::vector<double>& scans, std::size_t pair_offset,
@@ -121,9 +138,11 @@ Result run_pf_localization(const std::string& rawlog, const std::string& map, co
   const fs::path cfg = dir / "pf-localization.ini";
   std::ofstream(cfg) << ini;
   const auto t0 = std::chrono::steady_clock::now();
+  const double cpu0 = children_cpu_seconds();
   const int rc = std::system(("pf-localization '" + cfg.string() + "' </dev/null >'" + (dir / "pf.out").string() + "' 2>&1").c_str());
   Result res;
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  res.cpu_seconds = children_cpu_seconds() - cpu0;  // the shell and pf-localization
   if (rc != 0) {
     std::printf("pf-localization failed (exit %d), see %s\n", rc, (dir / "pf.out").c_str());
     return res;
@@ -152,6 +171,45 @@ Result run_pf_localization(const std::string& rawlog, const std::string& map, co
   return res;
 }
 
+// The likelihood field, the filter's cost per particle, against MRPT's own
+// in this process: on every scan of the run at 200 poses around the true
+// one, relock's table (likelihood_grid) and a plain copy of the same grid
+// (MRPT's computation), with the filter's likelihood options.
+void likelihood_speed(const std::vector<io::RawlogEvent>& events, const core::Trajectory& gt,
+                      const mrpt::maps::COccupancyGridMap2D& map, const tracking::FilterOptions& o) {
+  auto table = lidar::likelihood_grid(map);
+  mrpt::maps::COccupancyGridMap2D plain(*lidar::likelihood_grid(map));
+  for (auto* g : {table.get(), &plain}) {
+    auto& lo = g->likelihoodOptions;
+    lo.likelihoodMethod = mrpt::maps::COccupancyGridMap2D::lmLikelihoodField_Thrun;
+    lo.LF_stdHit = static_cast<float>(o.lf_std_hit);
+    lo.LF_decimation = o.lf_decimation;
+    lo.LF_maxCorrsDistance = static_cast<float>(o.lf_max_corr_distance);
+  }
+  double t_table = 0, t_plain = 0, worst = 0;
+  std::size_t scans = 0;
+  for (const auto& e : events) {
+    const auto* s = std::get_if<io::ScanEvent>(&e);
+    if (!s) continue;
+    const auto p = gt.interpolate(s->t);
+    if (!p) continue;
+    ++scans;
+    double sum[2] = {0, 0};
+    for (int which = 0; which < 2; ++which) {
+      const mrpt::maps::COccupancyGridMap2D& g = which == 0 ? *table : plain;
+      const double t0 = thread_cpu_seconds();
+      for (int k = 0; k < 200; ++k)
+        sum[which] += g.computeObservationLikelihood(
+            *s->scan, mrpt::poses::CPose3D(p->x + 0.001 * (k % 20), p->y + 0.002 * (k / 20), 0, p->yaw, 0, 0));
+      (which == 0 ? t_table : t_plain) += thread_cpu_seconds() - t0;
+    }
+    worst = std::max(worst, std::abs(sum[0] - sum[1]) / std::max(1.0, std::abs(sum[1])));
+  }
+  std::printf("likelihood field, %zu scans x 200 poses, cpu: relock's table %.3f s (its first call builds it), "
+              "MRPT's %.3f s, ratio %.2f; largest relative difference %.1e\n",
+              scans, t_table, t_plain, t_table / std::max(t_plain, 1e-9), worst);
+}
+
 void compare(const std::string& name, const std::string& rawlog, const std::string& gt_file, std::string map,
              unsigned particles) {
   const fs::path dir = fs::temp_directory_path() / ("relock_pf_compare_" + name);
@@ -172,23 +230,29 @@ void compare(const std::string& name, const std::string& rawlog, const std::stri
 
   const Result pf = run_pf_localization(rawlog, map, start, o, scans, pair_offset, gt, dir);
   auto grid = io::load_occupancy_grid(map).grid;
+  const double cpu0 = thread_cpu_seconds();
   tracking::ParticleFilterTracker lidar("lidar", grid, o, start);
   for (const auto& ev : events) lidar.process(ev);
+  const double cpu = thread_cpu_seconds() - cpu0;  // the tracker's set-up (likelihood table, ICP map) and updates
   const auto mine = eval::trajectory_errors(lidar.trajectory(), gt);
   std::printf("== %s (%zu scans, %u particles, LF stdHit %.2f, decimation %u)\n", name.c_str(), scans.size(), particles,
               o.lf_std_hit, o.lf_decimation);
-  std::printf("%-16s %12s %12s %12s %14s\n", "", "mean err m", "p95 err m", "rmse m", "wall time s");
+  std::printf("%-16s %12s %12s %12s %14s %12s\n", "", "mean err m", "p95 err m", "rmse m", "wall time s", "cpu time s");
   if (pf.err)
-    std::printf("%-16s %12.3f %12.3f %12.3f %14.2f (process; its filter steps alone %.2f s, %zu steps)\n",
-                "pf-localization", pf.err->ate_mean, pf.err->ate_p95, pf.err->ate_rmse, pf.seconds, pf.step_seconds,
-                pf.steps);
+    std::printf("%-16s %12.3f %12.3f %12.3f %14.2f %12.2f (process; its filter steps alone %.2f s, %zu steps)\n",
+                "pf-localization", pf.err->ate_mean, pf.err->ate_p95, pf.err->ate_rmse, pf.seconds, pf.cpu_seconds,
+                pf.step_seconds, pf.steps);
   if (mine)
-    std::printf("%-16s %12.3f %12.3f %12.3f %14.2f (tracker, %zu relocalizations)\n", "relock lidar", mine->ate_mean,
-                mine->ate_p95, mine->ate_rmse, lidar.report().seconds, lidar.report().relocalizations);
+    std::printf("%-16s %12.3f %12.3f %12.3f %14.2f %12.2f (tracker, %zu relocalizations)\n", "relock lidar",
+                mine->ate_mean, mine->ate_p95, mine->ate_rmse, lidar.report().seconds, cpu,
+                lidar.report().relocalizations);
   if (pf.err && mine)
-    std::printf("ratio relock / pf-localization: mean error %.2f, p95 error %.2f, time %.2f (vs its filter steps %.2f)\n\n",
+    std::printf("ratio relock / pf-localization: mean error %.2f, p95 error %.2f, wall time %.2f, cpu time %.2f "
+                "(wall vs its filter steps %.2f)\n\n",
                 mine->ate_mean / pf.err->ate_mean, mine->ate_p95 / pf.err->ate_p95, lidar.report().seconds / pf.seconds,
-                lidar.report().seconds / std::max(pf.step_seconds, 1e-9));
+                cpu / std::max(pf.cpu_seconds, 1e-9), lidar.report().seconds / std::max(pf.step_seconds, 1e-9));
+  likelihood_speed(events, gt, *grid, o);
+  std::printf("\n");
 }
 
 }  // namespace

@@ -45,6 +45,34 @@ Outcome track(const Recording& r, bool known_start, const std::vector<io::Rawlog
   return {after_1m(lidar, r.truth), after_1m(rfid, r.truth), after_1m(fused, r.truth), *fused.fusion_counts()};
 }
 
+// Each filter draws from its own generator (FilterOptions::seed_for): the
+// lidar filter's track is the same, pose for pose, whether the fused filter
+// runs beside it or not. With MRPT's global generator the fused filter's
+// draws moved it.
+TEST(FusedTracker, TheLidarTrackDoesNotDependOnTheFusedFilterBesideIt) {
+  const Recording& r = bundled("lab_desks");
+  const auto start = r.truth.poses().front().pose;
+  ParticleFilterTracker alone("lidar", r.grid, {}, start);
+  for (const auto& e : r.events) alone.process(e);
+  ParticleFilterTracker lidar("lidar", r.grid, {}, start);
+  ParticleFilterTracker fused("fused", r.grid, {}, start, RfidFusion{r.tags, r.mounts, {}, {}});
+  for (const auto& e : r.events) {
+    fused.process(e);
+    lidar.process(e);
+  }
+  const auto& a = alone.trajectory().poses();
+  const auto& b = lidar.trajectory().poses();
+  ASSERT_GT(a.size(), 100u);
+  ASSERT_EQ(a.size(), b.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    differ += a[i].t != b[i].t || a[i].pose.x != b[i].pose.x || a[i].pose.y != b[i].pose.y || a[i].pose.yaw != b[i].pose.yaw;
+  EXPECT_EQ(differ, 0u) << "of " << a.size() << " poses";
+  // Named apart, two filters draw apart: the fused track is not the lidar's.
+  ASSERT_FALSE(fused.trajectory().poses().empty());
+  EXPECT_NE(FilterOptions{}.seed_for("lidar"), FilterOptions{}.seed_for("fused"));
+}
+
 // lab_desks: both sensors are good (lidar ~1.3 cm, RFID ~1.7 cm); fused must
 // be as good as the better, within the 10 % that the filters' random draws
 // move any of them by.
@@ -68,11 +96,26 @@ TEST(FusedTracker, GlobalStartInASymmetricRoomSeedsFromTheTags) {
 // where both wheels spin 30 %: the lidar cannot see the 0.6 m the odometry
 // gains (measured ~0.3 m mean error); the reference tags can (~3.5 cm).
 TEST(FusedTracker, StaysWithTheTagsWhereTheCorridorBlindsTheLidar) {
-  const Outcome o = track(bundled("corridor_long"), true);
+  const Recording& r = bundled("corridor_long");
+  const Outcome o = track(r, true);
   EXPECT_GT(o.lidar, 0.15) << "the scenario should defeat the lidar alone";
   EXPECT_LT(o.fused, o.lidar / 3);
-  EXPECT_LE(o.fused, 1.3 * o.rfid) << "rfid " << o.rfid;
   EXPECT_GT(o.counts.injected, 0u);
+  // The fused track moves with the filter's draws: over seeds 1-16 its
+  // error after 1 m has a standard deviation of 0.95 cm around 4.5 cm
+  // (1.28 x rfid), and one seed in two lies above 1.3 x rfid, with MRPT's
+  // global generator (10 of 16) as with the filter's own (7 of 16). The
+  // bound holds for the mean over the 16 seeds (sd of that mean: 0.24 cm).
+  double sum = o.fused;
+  for (unsigned seed = 2; seed <= 16; ++seed) {
+    FilterOptions fo;
+    fo.seed = seed;
+    const auto start = r.truth.poses().front().pose;
+    ParticleFilterTracker fused("fused", r.grid, fo, start, RfidFusion{r.tags, r.mounts, {}, {}});
+    for (const auto& e : r.events) fused.process(e);
+    sum += after_1m(fused, r.truth);
+  }
+  EXPECT_LE(sum / 16, 1.3 * o.rfid) << "rfid " << o.rfid;
 }
 
 // warehouse_symmetric: identical aisles and a 5 m lidar, unknown start; the

@@ -7,6 +7,15 @@
 
 namespace relock::tracking {
 
+std::uint64_t FilterOptions::seed_for(const std::string& tracker) const {
+  std::uint64_t h = 14695981039346656037ull;  // FNV-1a
+  for (const unsigned char c : tracker) h = (h ^ c) * 1099511628211ull;
+  std::uint64_t z = (static_cast<std::uint64_t>(seed) ^ h) + 0x9e3779b97f4a7c15ull;  // splitmix64
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  return z ^ (z >> 31);
+}
+
 void FilterOptions::bind(core::IniSection& s) {
   s.add("particles", particles, "initial / fixed particle count")
       .add("adaptive", adaptive, "KLD-sampling adaptive particle count")

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 #include "relock/core/ini_section.h"
@@ -41,6 +42,13 @@ struct FilterOptions {
   bool recovery = true;           // inject particles when the fit collapses (AMCL)
   double alpha_slow = 0.001, alpha_fast = 0.1;
   unsigned seed = 1;
+
+  /// The seed of one tracker's own random generator: splitmix64 of `seed`
+  /// XOR the 64-bit FNV-1a hash of the tracker's name. Each particle filter
+  /// draws from its own generator, so its result does not depend on which
+  /// other trackers run (nor on the order they run in), and filters run
+  /// concurrently.
+  std::uint64_t seed_for(const std::string& tracker) const;
 
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;

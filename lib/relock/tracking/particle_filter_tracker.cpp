@@ -1,19 +1,20 @@
 #include "relock/tracking/particle_filter_tracker.h"
 
-#include <mrpt/bayes/CParticleFilter.h>
 #include <mrpt/maps/COccupancyGridMap2D.h>
-#include <mrpt/obs/CActionCollection.h>
+#include <mrpt/math/distributions.h>
 #include <mrpt/obs/CActionRobotMovement2D.h>
 #include <mrpt/obs/CObservation2DRangeScan.h>
-#include <mrpt/obs/CSensoryFrame.h>
-#include <mrpt/random/RandomGenerators.h>
+#include <mrpt/poses/CPosePDFGaussian.h>
 #include <mrpt/slam/CMonteCarloLocalization2D.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <random>
+#include <set>
+#include <tuple>
 
 #include <Eigen/Dense>
 
@@ -26,8 +27,6 @@
 
 namespace relock::tracking {
 
-using mrpt::bayes::CParticleFilter;
-
 namespace {
 Eigen::Matrix3d diagonal(double a, double b, double c) { return Eigen::Vector3d(a, b, c).asDiagonal(); }
 }  // namespace
@@ -36,11 +35,10 @@ struct ParticleFilterTracker::Impl {
   std::shared_ptr<mrpt::maps::COccupancyGridMap2D> grid;  // MRPT wants a mutable map for its caches
   FilterOptions o;
   std::optional<core::Pose2D> start;
-  mrpt::slam::CMonteCarloLocalization2D pdf;
-  CParticleFilter pf;
+  mrpt::slam::CMonteCarloLocalization2D pdf;  // the particles (MRPT's container; relock's steps, below)
   mrpt::obs::CActionRobotMovement2D::TMotionModelOptions motion;
   std::unique_ptr<lidar::IcpMatcher> icp;
-  std::mt19937_64 rng;
+  std::mt19937_64 rng;  // every draw of this filter, seeded by FilterOptions::seed_for(name)
   bool initialized = false;
   std::optional<core::Pose2D> odo_now, odo_at_update;
   core::Pose2D estimate;
@@ -251,10 +249,7 @@ struct ParticleFilterTracker::Impl {
     if (!odo_now) return;  // no motion reference yet
     if (!initialized && rfid && !start) return;  // fused, global start: the RFID fix seeds the particles
     if (!initialized) initialize(*scan);
-    auto acts = motion_since_update(scan->timestamp);
-    mrpt::obs::CSensoryFrame sf;
-    sf.insert(scan);
-    pf.executeOn(pdf, &acts, &sf);
+    step(scan.get());
     odo_at_update = odo_now;
     last_update_t = t;
     ++report.updates;
@@ -315,22 +310,149 @@ struct ParticleFilterTracker::Impl {
     return diagonal(f.min_std_xy * f.min_std_xy, f.min_std_xy * f.min_std_xy, f.min_std_yaw * f.min_std_yaw);
   }
 
-  // The motion since the last update, as MRPT's action.
-  mrpt::obs::CActionCollection motion_since_update(mrpt::Clock::time_point stamp) const {
+  // One step of the filter, as MRPT's CParticleFilter::executeOn does it on
+  // CMonteCarloLocalization2D with the standard proposal: the particles
+  // moved by draws of the motion model (KLD sampling: drawn from the
+  // weights, as many as the bins they fall in ask for), weighed by the
+  // scan's likelihood field, normalized; a fixed count is resampled when
+  // its effective sample size falls below half. Written here because MRPT
+  // draws from its one global generator: two filters could neither run at
+  // once nor give results independent of each other.
+  void step(const mrpt::obs::CObservation2DRangeScan* scan) {
+    const std::function<core::Pose2D()> motion_draw = motion_sampler();
+    if (o.adaptive)
+      predict_kld(motion_draw);
+    else
+      for (auto& p : pdf.m_particles) {
+        const core::Pose2D q = compose({p.d.x, p.d.y, p.d.phi}, motion_draw());
+        p.d = mrpt::math::TPose2D(q.x, q.y, q.yaw);
+      }
+    if (scan)
+      for (auto& p : pdf.m_particles)
+        p.log_w += grid->computeObservationLikelihood(*scan, mrpt::poses::CPose3D(p.d.x, p.d.y, 0, p.d.phi, 0, 0));
+    pdf.normalizeWeights();
+    if (!o.adaptive && effective_sample_share() < 0.5) resample();
+  }
+
+  // Draws of the odometry increment since the last update under the motion
+  // model: MRPT's Gaussian model (its mean and covariance; the draw from the
+  // eigenvectors scaled by the square roots of the eigenvalues, as MRPT's
+  // CPoseRandomSampler), or Thrun's odometry model (Probabilistic Robotics,
+  // p. 136, with MRPT's parameters and its additional noise).
+  std::function<core::Pose2D()> motion_sampler() {
     const core::Pose2D inc = relative(*odo_now, odo_at_update ? *odo_at_update : *odo_now);
-    mrpt::obs::CActionCollection acts;
-    mrpt::obs::CActionRobotMovement2D act;
-    act.computeFromOdometry(mrpt::poses::CPose2D(inc.x, inc.y, inc.yaw), motion);
-    act.timestamp = stamp;
-    acts.insert(act);
-    return acts;
+    if (motion.modelSelection == mrpt::obs::CActionRobotMovement2D::mmGaussian) {
+      mrpt::obs::CActionRobotMovement2D act;
+      act.computeFromOdometry(mrpt::poses::CPose2D(inc.x, inc.y, inc.yaw), motion);
+      const auto& g = dynamic_cast<const mrpt::poses::CPosePDFGaussian&>(*act.poseChange);
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(g.cov.asEigen());
+      const Eigen::Matrix3d Z = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
+      const core::Pose2D mean{g.mean.x(), g.mean.y(), g.mean.phi()};
+      return [this, Z, mean] {
+        std::normal_distribution<double> n01(0.0, 1.0);
+        const Eigen::Vector3d d = Z * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+        return core::Pose2D{mean.x + d.x(), mean.y + d.y(), core::wrap_to_pi(mean.yaw + d.z())};
+      };
+    }
+    const auto& t = motion.thrunModel;
+    const double rot1 = inc.x != 0 || inc.y != 0 ? std::atan2(inc.y, inc.x) : 0.0, trans = std::hypot(inc.x, inc.y);
+    const double rot2 = core::wrap_to_pi(inc.yaw - rot1);
+    const double s_rot1 = t.alfa1_rot_rot * std::abs(rot1) + t.alfa2_rot_trans * trans;
+    const double s_trans = t.alfa3_trans_trans * trans + t.alfa4_trans_rot * (std::abs(rot1) + std::abs(rot2));
+    const double s_rot2 = t.alfa1_rot_rot * std::abs(rot2) + t.alfa2_rot_trans * trans;
+    const double s_xy = t.additional_std_XY, s_yaw = t.additional_std_phi;
+    return [=] {
+      std::normal_distribution<double> n01(0.0, 1.0);
+      const double r1 = rot1 - s_rot1 * n01(rng), tr = trans - s_trans * n01(rng), r2 = rot2 - s_rot2 * n01(rng);
+      const double x = tr * std::cos(r1) + s_xy * n01(rng), y = tr * std::sin(r1) + s_xy * n01(rng);
+      return core::Pose2D{x, y, core::wrap_to_pi(r1 + r2 + s_yaw * n01(rng))};
+    };
+  }
+
+  // The particles' normalized weights (the largest log-weight is 0 after normalizeWeights).
+  std::vector<double> weights() const {
+    double top = -std::numeric_limits<double>::infinity();
+    for (const auto& p : pdf.m_particles) top = std::max(top, p.log_w);
+    std::vector<double> w;
+    w.reserve(pdf.m_particles.size());
+    double sum = 0;
+    for (const auto& p : pdf.m_particles) sum += w.emplace_back(std::exp(p.log_w - top));
+    for (double& x : w) x /= sum;
+    return w;
+  }
+
+  // Effective sample size over the particle count, in (0, 1].
+  double effective_sample_share() const {
+    double sum2 = 0;
+    for (const double w : weights()) sum2 += w * w;
+    return sum2 > 0 ? 1.0 / (sum2 * static_cast<double>(pdf.m_particles.size())) : 0.0;
+  }
+
+  // The index of the particle whose cumulative weight first exceeds u.
+  static std::size_t pick(const std::vector<double>& cumulative, double u) {
+    const auto it = std::upper_bound(cumulative.begin(), cumulative.end(), u);
+    return std::min<std::size_t>(static_cast<std::size_t>(it - cumulative.begin()), cumulative.size() - 1);
+  }
+
+  // Fox's KLD sampling (MRPT's ADAPTIVE SAMPLE SIZE branch): particles drawn
+  // from the weights and moved, until the bins (kld_bin_xy, kld_bin_yaw)
+  // they occupy are covered to kld_epsilon with probability 1 - kld_delta.
+  void predict_kld(const std::function<core::Pose2D()>& motion_draw) {
+    std::vector<double> cumulative = weights();
+    for (std::size_t i = 1; i < cumulative.size(); ++i) cumulative[i] += cumulative[i - 1];
+    std::uniform_real_distribution<double> u01(0.0, cumulative.back());
+    std::set<std::tuple<long, long, long>> bins;
+    std::vector<mrpt::math::TPose2D> next;
+    const double epsilon_1 = 0.5 / o.kld_epsilon, delta_1 = 1.0 - o.kld_delta;
+    std::size_t wanted = o.min_particles;
+    do {
+      const core::Pose2D step = motion_draw();
+      const auto& from = pdf.m_particles[pick(cumulative, u01(rng))].d;
+      const core::Pose2D q = compose({from.x, from.y, from.phi}, step);
+      next.emplace_back(q.x, q.y, q.yaw);
+      if (bins.emplace(std::lround(q.x / o.kld_bin_xy), std::lround(q.y / o.kld_bin_xy), std::lround(q.yaw / o.kld_bin_yaw)).second &&
+          bins.size() > 1)
+        wanted = static_cast<std::size_t>(std::lround(epsilon_1 * mrpt::math::chi2inv(delta_1, static_cast<unsigned>(bins.size() - 1))));
+    } while (next.size() < std::max<std::size_t>(wanted, o.min_particles) && next.size() < o.max_particles);
+    pdf.m_particles.resize(next.size());
+    for (std::size_t i = 0; i < next.size(); ++i) pdf.m_particles[i].d = next[i], pdf.m_particles[i].log_w = 0;
+  }
+
+  // A fixed count's resampling by the configured scheme; the copies weigh alike.
+  void resample() {
+    const std::vector<double> w = weights();
+    const std::size_t M = w.size();
+    std::vector<double> cumulative = w;
+    for (std::size_t i = 1; i < M; ++i) cumulative[i] += cumulative[i - 1];
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    std::vector<std::size_t> idx;
+    idx.reserve(M);
+    if (o.resampling == "multinomial") {
+      for (std::size_t i = 0; i < M; ++i) idx.push_back(pick(cumulative, u01(rng) * cumulative.back()));
+    } else if (o.resampling == "residual") {
+      // floor(M w) copies of each, the rest drawn from what is left over.
+      std::vector<double> rest(M);
+      for (std::size_t i = 0; i < M; ++i) {
+        const auto copies = static_cast<std::size_t>(std::floor(M * w[i]));
+        idx.insert(idx.end(), copies, i);
+        rest[i] = M * w[i] - static_cast<double>(copies);
+      }
+      for (std::size_t i = 1; i < M; ++i) rest[i] += rest[i - 1];
+      while (idx.size() < M) idx.push_back(pick(rest, u01(rng) * rest.back()));
+    } else {
+      // stratified: one draw in each 1/M of the weight; systematic: one draw, M evenly spaced.
+      const bool stratified = o.resampling == "stratified";
+      const double u0 = u01(rng);
+      for (std::size_t i = 0; i < M; ++i)
+        idx.push_back(pick(cumulative, (static_cast<double>(i) + (stratified ? u01(rng) : u0)) / M * cumulative.back()));
+    }
+    auto old = pdf.m_particles;
+    for (std::size_t i = 0; i < M; ++i) pdf.m_particles[i].d = old[idx[i]].d, pdf.m_particles[i].log_w = 0;
   }
 
   // No scan for a while and an RFID pose waiting: predict alone, then weigh.
   void predict_and_apply(double t) {
-    auto acts = motion_since_update(mrpt::Clock::fromDouble(t));
-    mrpt::obs::CSensoryFrame empty;
-    pf.executeOn(pdf, &acts, &empty);
+    step(nullptr);
     odo_at_update = odo_now;
     last_update_t = t;
     apply_pending();
@@ -444,29 +566,13 @@ ParticleFilterTracker::ParticleFilterTracker(std::string name, std::shared_ptr<c
   }
   m.o = o;
   m.start = start;
-  m.rng.seed(o.seed);
-  mrpt::random::getRandomGenerator().randomize(o.seed);  // MRPT's own draws (prediction, resampling)
+  m.rng.seed(o.seed_for(name_));
   m.grid = lidar::likelihood_grid(*grid);
   auto& lo = m.grid->likelihoodOptions;
   lo.likelihoodMethod = mrpt::maps::COccupancyGridMap2D::lmLikelihoodField_Thrun;
   lo.LF_stdHit = static_cast<float>(o.lf_std_hit);
   lo.LF_decimation = o.lf_decimation;
   lo.LF_maxCorrsDistance = static_cast<float>(o.lf_max_corr_distance);
-  m.pdf.options.metricMap = m.grid;
-  auto& kld = m.pdf.options.KLD_params;
-  kld.KLD_binSize_XY = o.kld_bin_xy;
-  kld.KLD_binSize_PHI = o.kld_bin_yaw;
-  kld.KLD_delta = o.kld_delta;
-  kld.KLD_epsilon = o.kld_epsilon;
-  kld.KLD_minSampleSize = o.min_particles;
-  kld.KLD_maxSampleSize = o.max_particles;
-  auto& po = m.pf.m_options;
-  po.PF_algorithm = CParticleFilter::pfStandardProposal;
-  po.adaptiveSampleSize = o.adaptive;
-  po.resamplingMethod = o.resampling == "multinomial" ? CParticleFilter::prMultinomial
-                        : o.resampling == "residual"  ? CParticleFilter::prResidual
-                        : o.resampling == "stratified" ? CParticleFilter::prStratified
-                                                       : CParticleFilter::prSystematic;
   m.motion.modelSelection = o.motion_model == "thrun" ? mrpt::obs::CActionRobotMovement2D::mmThrun
                                                       : mrpt::obs::CActionRobotMovement2D::mmGaussian;
   m.motion.gaussianModel = io::mrpt_gaussian_motion(o.motion_a1, o.motion_a2, o.motion_a3, o.motion_a4,
@@ -518,7 +624,10 @@ void ParticleFilterTracker::process(const io::RawlogEvent& event) {
       m.rfid->add_reads(r->reads);
     }
   } else if (const auto* s = std::get_if<io::ScanEvent>(&event)) {
-    m.update(std::const_pointer_cast<mrpt::obs::CObservation2DRangeScan>(s->scan), s->t);
+    // The filter's own copy: MRPT caches the scan's points inside the
+    // observation on first use (buildAuxPointsMap), and other trackers read
+    // the same event at the same time on other threads.
+    m.update(std::make_shared<mrpt::obs::CObservation2DRangeScan>(*s->scan), s->t);
     if (m.initialized && m.odo_at_update) {
       if (m.traj.empty() || s->t > m.traj.end_time())
         m.traj.push_back({s->t, m.estimate});

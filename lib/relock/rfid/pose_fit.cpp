@@ -8,14 +8,23 @@
 
 namespace relock::rfid {
 
-Eigen::Vector2d antenna_in_world(const PoseFitRead& r, const core::Pose2D& pose) {
+namespace {
+
+Eigen::Vector2d antenna_in_frame(const PoseFitRead& r, const AnchorFrame& f) {
   if (!r.moves) return r.antenna;
-  const double c = std::cos(pose.yaw), s = std::sin(pose.yaw);
-  return {pose.x + c * r.antenna.x() - s * r.antenna.y(), pose.y + s * r.antenna.x() + c * r.antenna.y()};
+  const double c = f.cos_yaw, s = f.sin_yaw;
+  return {f.pose.x + c * r.antenna.x() - s * r.antenna.y(), f.pose.y + s * r.antenna.x() + c * r.antenna.y()};
 }
 
-double phase_residual(const PoseFitRead& r, const core::Pose2D& pose, Eigen::Vector3d* d_pose) {
-  const Eigen::Vector2d a = antenna_in_world(r, pose);
+}  // namespace
+
+Eigen::Vector2d antenna_in_world(const PoseFitRead& r, const core::Pose2D& pose) {
+  return antenna_in_frame(r, AnchorFrame(pose));
+}
+
+double phase_residual(const PoseFitRead& r, const AnchorFrame& frame, Eigen::Vector3d* d_pose) {
+  const core::Pose2D& pose = frame.pose;
+  const Eigen::Vector2d a = antenna_in_frame(r, frame);
   const Eigen::Vector3d diff(a.x() - r.tag.x(), a.y() - r.tag.y(), r.antenna_z - r.tag.z());
   const double d = std::max(diff.norm(), 1e-9);
   if (d_pose) {
@@ -30,11 +39,20 @@ double phase_residual(const PoseFitRead& r, const core::Pose2D& pose, Eigen::Vec
   return r.wavenumber * d - r.phase;
 }
 
+double phase_residual(const PoseFitRead& r, const core::Pose2D& pose, Eigen::Vector3d* d_pose) {
+  return phase_residual(r, AnchorFrame(pose), d_pose);
+}
+
 void remove_piece_offsets(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, std::vector<double>& residual) {
-  std::vector<double> sum(n_pieces, 0.0);
-  std::vector<std::size_t> count(n_pieces, 0);
-  for (std::size_t i = 0; i < reads.size(); ++i) sum[reads[i].piece] += residual[i], count[reads[i].piece]++;
-  for (std::size_t i = 0; i < reads.size(); ++i) residual[i] -= sum[reads[i].piece] / static_cast<double>(count[reads[i].piece]);
+  // Scratch kept per thread: this runs at every cost evaluation of every fit.
+  thread_local std::vector<double> mean;
+  thread_local std::vector<std::size_t> count;
+  mean.assign(n_pieces, 0.0);
+  count.assign(n_pieces, 0);
+  for (std::size_t i = 0; i < reads.size(); ++i) mean[reads[i].piece] += residual[i], count[reads[i].piece]++;
+  for (std::size_t p = 0; p < n_pieces; ++p)
+    if (count[p]) mean[p] /= static_cast<double>(count[p]);
+  for (std::size_t i = 0; i < reads.size(); ++i) residual[i] -= mean[reads[i].piece];
 }
 
 namespace {
@@ -48,8 +66,9 @@ void evaluate(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const
               Evaluation& ev) {
   ev.residual.resize(reads.size());
   if (with_jacobian) ev.ddist.resize(reads.size());
+  const AnchorFrame frame(pose);
   for (std::size_t i = 0; i < reads.size(); ++i)
-    ev.residual[i] = phase_residual(reads[i], pose, with_jacobian ? &ev.ddist[i] : nullptr);
+    ev.residual[i] = phase_residual(reads[i], frame, with_jacobian ? &ev.ddist[i] : nullptr);
   remove_piece_offsets(reads, n_pieces, ev.residual);
 }
 
@@ -71,15 +90,31 @@ double objective(unsigned, const double* x, double* grad, void* data) {
 
 double pose_cost(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& pose,
                  Eigen::Vector3d* gradient) {
-  thread_local Evaluation ev;
-  evaluate(reads, n_pieces, pose, gradient != nullptr, ev);
+  // evaluate() and remove_piece_offsets() in two passes over the reads
+  // instead of four, with the same sums in the same order (the same cost to
+  // the bit): this runs at every evaluation of every fit, thousands a second.
+  thread_local std::vector<double> residual, mean;
+  thread_local std::vector<std::size_t> count;
+  thread_local std::vector<Eigen::Vector3d> ddist;
+  const std::size_t n = reads.size();
+  residual.resize(n);
+  if (gradient) ddist.resize(n);
+  mean.assign(n_pieces, 0.0);
+  count.assign(n_pieces, 0);
+  const AnchorFrame frame(pose);
+  for (std::size_t i = 0; i < n; ++i) {
+    residual[i] = phase_residual(reads[i], frame, gradient ? &ddist[i] : nullptr);
+    mean[reads[i].piece] += residual[i], count[reads[i].piece]++;
+  }
+  for (std::size_t p = 0; p < n_pieces; ++p)
+    if (count[p]) mean[p] /= static_cast<double>(count[p]);
   double f = 0.0;
   if (gradient) gradient->setZero();
-  for (std::size_t i = 0; i < reads.size(); ++i) {
-    const double e = ev.residual[i];
+  for (std::size_t i = 0; i < n; ++i) {
+    const double e = residual[i] - mean[reads[i].piece];
     f += e * e;
     // The offsets are optimal, so their own derivative terms vanish.
-    if (gradient) *gradient += 2.0 * e * ev.ddist[i];
+    if (gradient) *gradient += 2.0 * e * ddist[i];
   }
   return f;
 }

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstddef>
 #include <vector>
 
@@ -55,6 +56,17 @@ PoseFit fit_pose(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, co
 /// gradient over (x, y, yaw) at `pose`; for tests and scoring.
 double pose_cost(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& pose,
                  Eigen::Vector3d* gradient = nullptr);
+
+/// An anchor pose with its heading's cosine and sine, computed once for all
+/// the reads placed from it (they were a third of a fit's time, per read).
+struct AnchorFrame {
+  explicit AnchorFrame(const core::Pose2D& p) : pose(p), cos_yaw(std::cos(p.yaw)), sin_yaw(std::sin(p.yaw)) {}
+  core::Pose2D pose;
+  double cos_yaw, sin_yaw;
+};
+
+/// phase_residual with the anchor's frame given.
+double phase_residual(const PoseFitRead& read, const AnchorFrame& anchor, Eigen::Vector3d* d_pose = nullptr);
 
 /// One read's phase residual k |a - t| - phi with the anchor at `pose`,
 /// before its piece's offset; `d_pose` (when given) gets its derivative over

@@ -22,7 +22,10 @@ void phase_terms(const WindowProblem& pb, const std::vector<core::Pose2D>& x, st
   const std::size_t n = pb.reads.size();
   e.resize(n);
   if (jac) jac->resize(n);
-  for (std::size_t i = 0; i < n; ++i) e[i] = phase_residual(pb.reads[i], x[pb.segment[i]], jac ? &(*jac)[i] : nullptr);
+  std::vector<AnchorFrame> frames;
+  frames.reserve(x.size());
+  for (const auto& p : x) frames.emplace_back(p);
+  for (std::size_t i = 0; i < n; ++i) e[i] = phase_residual(pb.reads[i], frames[pb.segment[i]], jac ? &(*jac)[i] : nullptr);
   remove_piece_offsets(pb.reads, pb.n_pieces, e);
 }
 

@@ -7,6 +7,7 @@ set_target_properties(relock_mrpt PROPERTIES VERSION ${PROJECT_VERSION} SOVERSIO
 
 add_library(relock STATIC
   relock/core/antenna.cpp
+  relock/core/concurrency.cpp
   relock/core/error.cpp
   relock/core/files.cpp
   relock/core/interrupt.cpp
@@ -45,6 +46,7 @@ add_library(relock STATIC
   relock/pipeline/recording_health.cpp
   relock/pipeline/run.cpp
   relock/pipeline/run_options.cpp
+  relock/pipeline/tracker_feed.cpp
   relock/report/heat_map.cpp
   relock/report/line_plot.cpp
   relock/report/map_canvas.cpp

@@ -198,6 +198,43 @@ RunOptions options_for(const std::string& rawlog) {
   return o;
 }
 
+// Every file of a run folder but config.ini (it holds [run] threads), with
+// summary.json's times and memory ("timing", each tracker's "seconds") left out.
+std::map<std::string, std::string> outputs_of(const std::string& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& f : fs::recursive_directory_iterator(dir)) {
+    if (!f.is_regular_file()) continue;
+    const std::string rel = fs::relative(f.path(), dir).string();
+    if (rel == "config.ini") continue;
+    std::string content = read_all(f.path().string());
+    if (rel == "summary.json") {
+      Json j = Json::parse(content);
+      j.erase("timing");
+      for (auto& [name, t] : j["trackers"].items())
+        if (t.is_object()) t.erase("seconds");
+      content = j.dump(1);
+    }
+    files[rel] = content;
+  }
+  return files;
+}
+
+// The trackers run concurrently, each with its own random generator: one
+// thread must give the concurrent run's every output, bit for bit.
+TEST(RunThreads, OneThreadReproducesTheConcurrentRunBitForBit) {
+  const std::string d = test::temp_dir("run_threads");
+  run(RunOptions::load(kConfig, {"run.threads=1"}), d + "/one");
+  run(RunOptions::load(kConfig, {"run.threads=2"}), d + "/two");
+  const auto one = outputs_of(d + "/one"), two = outputs_of(d + "/two");
+  ASSERT_GT(one.size(), 10u);
+  ASSERT_EQ(one.size(), two.size());
+  for (const auto& [file, content] : one) {
+    ASSERT_TRUE(two.count(file)) << file;
+    EXPECT_TRUE(content == two.at(file)) << file << " differs between 1 and 2 threads";
+  }
+  for (const char* t : kTrackers) EXPECT_TRUE(one.count(std::string("trajectories/") + t + ".tum")) << t;
+}
+
 TEST(RunBadInput, EmptyAndEventlessRawlogs) {
   const std::string d = test::temp_dir("run_bad_rawlogs");
   test::write_text(d + "/empty.rawlog", "");

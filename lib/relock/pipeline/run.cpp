@@ -1,5 +1,7 @@
 #include "relock/pipeline/run.h"
 #include "relock/pipeline/recording_health.h"
+#include "relock/core/concurrency.h"
+#include "relock/pipeline/tracker_feed.h"
 
 #include <mrpt/maps/COccupancyGridMap2D.h>
 #include <sys/resource.h>
@@ -171,6 +173,11 @@ Recording track(const RunOptions& o, Trackers& trackers, const RunCallbacks& cb,
   std::size_t n = 0;
   core::ReadLog log;  // the tags' reads, packed while the filters run
   RecordingHealth& health = rec.health.emplace(o.input.max_odometry_speed, o.input.sensor_gap_s);
+  // The trackers are independent given the events: they run at once, each
+  // taking the events in order, while this thread reads on.
+  std::vector<tracking::Tracker*> all;
+  for (auto& tr : trackers.all) all.push_back(tr.get());
+  TrackerFeed feed(all, o.execution.threads);
   const auto report = [&](double fraction) {
     if (cb.progress) cb.progress({"tracking", fraction, std::isnan(rec.first_t) ? 0.0 : rec.last_t - rec.first_t, "s"});
   };
@@ -185,9 +192,10 @@ Recording track(const RunOptions& o, Trackers& trackers, const RunCallbacks& cb,
       log.append(r->reads);
       if (rec.mounts.empty()) rec.mounts = r->antennas;
     }
-    for (auto& tr : trackers.all) tr->process(ev);
+    feed.push(std::move(ev));
     if (++n % 200 == 0) report(reader.fraction_read());
   }
+  feed.finish();
   // Every tracker is carried by the odometry: without it nothing is tracked.
   if (n == 0) throw Error(o.input.rawlog + ": no odometry, scan or RFID event: nothing to track");
   if (rec.odometry == 0)
@@ -426,35 +434,21 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
   // figures whatever the number of cores).
   std::vector<std::vector<rfid::TagResult>> localized(tracked.size());
   std::vector<std::atomic<std::size_t>> done(tracked.size());
-  std::atomic<std::size_t> next{0}, per_trajectory{0};
-  std::vector<std::exception_ptr> failed(tracked.size());  // rethrown in the trackers' order: one error, whatever the scheduling
-  const auto work = [&] {
-    for (std::size_t k; (k = next++) < tracked.size();) {
-      try {
+  std::atomic<std::size_t> per_trajectory{0};
+  if (cb.progress) cb.progress({"tags", 0.0, 0.0, "tags"});
+  core::run_tasks(
+      tracked.size(), o.execution.threads,
+      [&](std::size_t k) {
         localized[k] = rfid::locate_tags(rec.reads, tracked[k]->trajectory(), mounts, *in.tags, to,
                                          [&, k](std::size_t d, std::size_t total) { done[k] = d, per_trajectory = total; });
-      } catch (...) {
-        failed[k] = std::current_exception();
-      }
-    }
-  };
-  if (cb.progress) cb.progress({"tags", 0.0, 0.0, "tags"});
-  {
-    const std::size_t n = std::min<std::size_t>(tracked.size(), std::max(1u, std::thread::hardware_concurrency()));
-    std::vector<std::future<void>> workers;
-    for (std::size_t i = 0; i < n; ++i) workers.push_back(std::async(std::launch::async, work));
-    // Progress from this thread only: the callback need not be thread-safe.
-    for (auto& w : workers)
-      while (w.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) {
+      },
+      [&] {
         std::size_t sum = 0;
         for (const auto& d : done) sum += d;
         if (cb.progress && per_trajectory)
           cb.progress({"tags", static_cast<double>(sum) / (per_trajectory * tracked.size()), static_cast<double>(sum), "tags"});
-      }
-  }
+      });
   if (cb.progress) cb.progress({"tags", 1.0, static_cast<double>(per_trajectory * tracked.size()), "tags"});
-  for (const auto& e : failed)
-    if (e) std::rethrow_exception(e);
   for (std::size_t k = 0; k < tracked.size(); ++k) {
     const tracking::Tracker* tr = tracked[k];
     std::vector<rfid::TagResult>& results = localized[k];
@@ -641,7 +635,7 @@ void draw_error_cdf(const RunOptions& o, const TagsStage& stage, const fs::path&
 // curves of the three best-read located targets, and the holographic score
 // around the best-read one.
 void draw_tag_figures(const TagsStage& stage, const Recording& rec, const core::AntennaMounts& mounts,
-                      const fs::path& dir, const std::function<void(const std::string&)>& warn) {
+                      const fs::path& dir, unsigned threads, const std::function<void(const std::string&)>& warn) {
   const TrackerTags* best = nullptr;
   for (const char* name : {"fused", "lidar", "rfid", "odometry"})
     for (const auto& t : stage.per_tracker)
@@ -677,7 +671,7 @@ void draw_tag_figures(const TagsStage& stage, const Recording& rec, const core::
         if (r.tag.has_xy()) truth = Eigen::Vector3d(*r.tag.x, *r.tag.y, r.estimate.position.z());
         report::write_holographic_map((dir / "images" / ("holographic_" + r.tag.epc + ".png")).string(),
                                       "holographic score of " + title.str(), it->second, r.estimate.position, truth,
-                                      rfid::HolographicOptions{});
+                                      rfid::HolographicOptions{}, threads);
       }
     } catch (const Error& e) {
       warn(std::string("tag figures: ") + e.what());
@@ -725,10 +719,22 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   const auto t_report = Clock::now();
   throw_if_interrupted();
   if (cb.progress) cb.progress({"report", NAN, 0.0, ""});
-  draw_map(trackers, in, tmp);
-  draw_error_plot(trackers, in, tmp);
-  draw_error_cdf(o, tag_stage, tmp);
-  draw_tag_figures(tag_stage, rec, mounts, tmp, warn);
+  {
+    // The figures are independent of each other: drawn at once, their
+    // warnings told afterwards in their order.
+    constexpr std::size_t kFigures = 4;
+    std::vector<std::vector<std::string>> figure_warnings(kFigures);
+    core::run_tasks(kFigures, o.execution.threads, [&](std::size_t k) {
+      const auto figure_warn = [&figure_warnings, k](const std::string& w) { figure_warnings[k].push_back(w); };
+      // The longest first (its holographic map, itself on every thread).
+      if (k == 0) draw_tag_figures(tag_stage, rec, mounts, tmp, o.execution.threads, figure_warn);
+      if (k == 1) draw_map(trackers, in, tmp);
+      if (k == 2) draw_error_plot(trackers, in, tmp);
+      if (k == 3) draw_error_cdf(o, tag_stage, tmp);
+    });
+    for (const auto& ws : figure_warnings)
+      for (const auto& w : ws) warn(w);
+  }
   const double report_s = seconds_since(t_report);
 
   const tracking::Tracker* lidar = trackers.find("lidar");

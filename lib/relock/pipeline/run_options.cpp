@@ -26,7 +26,8 @@ std::vector<core::IniSection> sections_of(RunOptions& o) {
                                   core::IniSection("filter"),  core::IniSection("segment"),
                                   core::IniSection("window"),  core::IniSection("global_start"),
                                   core::IniSection("fusion"),  core::IniSection("tags"),
-                                  core::IniSection("correction"), core::IniSection("isar")};
+                                  core::IniSection("correction"), core::IniSection("isar"),
+                                  core::IniSection("run")};
   o.input.bind(s[0]);
   o.trackers.bind(s[1]);
   o.filter.bind(s[2]);
@@ -37,6 +38,7 @@ std::vector<core::IniSection> sections_of(RunOptions& o) {
   o.tags.bind(s[7]);
   o.correction.bind(s[8]);
   o.isar.bind(s[9]);
+  o.execution.bind(s[10]);
   return s;
 }
 
@@ -111,6 +113,16 @@ void TagOptions::validate(const std::string& source) const {
     throw Error(source + ": [tags] method: unknown method '" + method + "' (known: " + join(kTagMethods) + ")");
 }
 
+void ExecutionOptions::bind(core::IniSection& s) {
+  s.add("threads", threads,
+        "threads for the trackers, the tag localization and the figures (0: the machine's hardware concurrency); "
+        "the outputs are the same with any number");
+}
+
+void ExecutionOptions::validate(const std::string& source) const {
+  if (threads > 256) throw Error(source + ": [run] threads must be at most 256 (0: the machine's hardware concurrency)");
+}
+
 void RunOptions::validate(const std::string& source) const {
   input.validate(source);
   trackers.validate(source);
@@ -122,6 +134,7 @@ void RunOptions::validate(const std::string& source) const {
   tags.validate(source);
   correction.validate(source);
   isar.validate(source);
+  execution.validate(source);
 }
 
 RunOptions RunOptions::load(const std::string& path, const std::vector<std::string>& overrides) {

@@ -47,6 +47,14 @@ struct TagOptions {
   void validate(const std::string& source) const;
 };
 
+/// [run]: how the run uses the machine, never what it computes (the same
+/// outputs with any number of threads).
+struct ExecutionOptions {
+  unsigned threads = 0;  // trackers, tag localization and figures at once; 0: the machine's hardware concurrency
+  void bind(core::IniSection& s);
+  void validate(const std::string& source) const;
+};
+
 /// The configuration of `relock run`.
 struct RunOptions {
   InputOptions input;
@@ -57,6 +65,7 @@ struct RunOptions {
   rfid::IsarOptions isar;              // [isar]
   TagOptions tags;
   correction::CorrectionOptions correction;  // [correction]
+  ExecutionOptions execution;                // [run]
 
   /// Loads `path`, applying `overrides` ("Section.key=value") on top, resolves
   /// relative paths against the file's folder and validates everything: one

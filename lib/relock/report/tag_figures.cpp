@@ -1,5 +1,7 @@
 #include "relock/report/tag_figures.h"
 
+#include "relock/core/concurrency.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -64,7 +66,7 @@ void write_phase_curves(const std::string& path, const std::string& title, const
 
 void write_holographic_map(const std::string& path, const std::string& title, const rfid::TagReads& reads,
                            const Eigen::Vector3d& estimate, const std::optional<Eigen::Vector3d>& truth,
-                           const rfid::HolographicOptions& options) {
+                           const rfid::HolographicOptions& options, unsigned threads) {
   if (reads.samples.empty()) throw Error(path + ": no reads to map");
   // The square around the estimate, the truth and the antenna's closest
   // approach: the lobes in between show how the aperture pins the tag.
@@ -85,10 +87,14 @@ void write_holographic_map(const std::string& path, const std::string& title, co
   g.y0 = centre.y() - half;
   g.values.resize(static_cast<std::size_t>(g.nx) * g.ny);
   const rfid::Holographic holo(options);
-  for (int iy = 0; iy < g.ny; ++iy)
+  // Rows at once: each score is a pass over all the tag's reads (10^4 of
+  // them made this the report's longest figure).
+  core::run_tasks(static_cast<std::size_t>(g.ny), threads, [&](std::size_t row) {
+    const int iy = static_cast<int>(row);
     for (int ix = 0; ix < g.nx; ++ix)
       g.values[static_cast<std::size_t>(iy) * g.nx + ix] = holo.score(
           reads, {g.x0 + (ix + 0.5) * g.cell, g.y0 + (iy + 0.5) * g.cell, estimate.z()});
+  });
   const int port = reads.links[static_cast<std::size_t>(best_read_link(reads))].port;
   std::vector<std::pair<double, double>> antenna;
   for (const auto& s : reads.samples)

@@ -433,14 +433,34 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
   // every core, then written in the trackers' order (the same files and
   // figures whatever the number of cores).
   std::vector<std::vector<rfid::TagResult>> localized(tracked.size());
+  std::vector<std::vector<io::TagResultRow>> table(tracked.size());  // the summary's errors are the table's
+  std::vector<std::optional<correction::CorrectionResult>> corrections(tracked.size());
+  const auto corrected_error = [](const std::map<std::string, Eigen::Vector3d>& c, const rfid::TagResult& r) {
+    const auto it = c.find(r.tag.epc);
+    return it == c.end() ? std::optional<double>() : rfid::position_error(r.tag, it->second);
+  };
   std::vector<std::atomic<std::size_t>> done(tracked.size());
   std::atomic<std::size_t> per_trajectory{0};
   if (cb.progress) cb.progress({"tags", 0.0, 0.0, "tags"});
   core::run_tasks(
       tracked.size(), o.execution.threads,
       [&](std::size_t k) {
-        localized[k] = rfid::locate_tags(rec.reads, tracked[k]->trajectory(), mounts, *in.tags, to,
-                                         [&, k](std::size_t d, std::size_t total) { done[k] = d, per_trajectory = total; });
+        const tracking::Tracker* tr = tracked[k];
+        const std::vector<rfid::TagResult>& results = localized[k] = rfid::locate_tags(
+            rec.reads, tr->trajectory(), mounts, *in.tags, to,
+            [&, k](std::size_t d, std::size_t total) { done[k] = d, per_trajectory = total; });
+        // Its correction, table and picture too: they need only this trajectory's tags.
+        auto& rows = table[k];
+        rows = rfid::result_rows(results);
+        const auto& corr = corrections[k] = o.correction.enabled()
+                                                ? correction::correct_drift(results, tr->trajectory(), o.correction)
+                                                : std::nullopt;
+        if (corr)
+          for (std::size_t i = 0; i < rows.size(); ++i)
+            if (results[i].tag.role == core::TagRole::kTarget)
+              rows[i].error_corrected = corrected_error(corr->corrected(o.correction.method), results[i]);
+        io::write_tag_results((dir / ("tags_" + tr->name() + ".csv")).string(), rows);
+        draw_tags(in.grid, *tr, results, corr, o.correction.method, dir / "images" / ("tags_" + tr->name() + ".png"));
       },
       [&] {
         std::size_t sum = 0;
@@ -452,21 +472,8 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
   for (std::size_t k = 0; k < tracked.size(); ++k) {
     const tracking::Tracker* tr = tracked[k];
     std::vector<rfid::TagResult>& results = localized[k];
-    // The summary's errors are those of the table, so the two always agree.
-    auto rows = rfid::result_rows(results);
-    const auto corr = o.correction.enabled() ? correction::correct_drift(results, tr->trajectory(), o.correction)
-                                             : std::nullopt;
-    const auto corrected_error = [&](const std::map<std::string, Eigen::Vector3d>& c, const rfid::TagResult& r) {
-      const auto it = c.find(r.tag.epc);
-      return it == c.end() ? std::optional<double>() : rfid::position_error(r.tag, it->second);
-    };
-    if (corr)
-      for (std::size_t i = 0; i < rows.size(); ++i)
-        if (results[i].tag.role == core::TagRole::kTarget)
-          rows[i].error_corrected =
-              corrected_error(corr->corrected(o.correction.method), results[i]);
-    io::write_tag_results((dir / ("tags_" + tr->name() + ".csv")).string(), rows);
-    draw_tags(in.grid, *tr, results, corr, o.correction.method, dir / "images" / ("tags_" + tr->name() + ".png"));
+    const auto& rows = table[k];
+    const auto& corr = corrections[k];
     // Target errors of the located targets: raw, and after each correction.
     std::vector<double> err, err_mean, err_local;
     std::size_t targets = 0, located = 0;

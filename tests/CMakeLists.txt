@@ -16,6 +16,7 @@ add_executable(relock_tests
   pipeline/run_test.cpp
   pipeline/recording_health_test.cpp
   pipeline/faults_test.cpp
+  pipeline/tracker_feed_test.cpp
   sim/simulator_test.cpp
   rfid/phase_relock_test.cpp
   rfid/multipath_test.cpp

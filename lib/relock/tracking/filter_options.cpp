@@ -64,7 +64,7 @@ void FilterOptions::validate(const std::string& src) const {
   const std::vector<std::string> rs{"multinomial", "residual", "stratified", "systematic"};
   if (std::find(rs.begin(), rs.end(), resampling) == rs.end()) bad("resampling", "unknown scheme '" + resampling + "'");
   if (adaptive && resampling != "multinomial")
-    bad("resampling", "MRPT's KLD sampling (adaptive = true) resamples multinomially; '" + resampling +
+    bad("resampling", "KLD sampling (adaptive = true) draws multinomially; '" + resampling +
                           "' needs adaptive = false");
   if (motion_model != "gaussian" && motion_model != "thrun") bad("motion_model", "'" + motion_model + "' is neither gaussian nor thrun");
   for (double v : {motion_a1, motion_a2, motion_a3, motion_a4, motion_min_std_xy, motion_min_std_yaw, initial_std_xy,

@@ -7,6 +7,15 @@
 
 namespace relock::tracking {
 
+std::uint64_t FilterOptions::seed_for(const std::string& tracker) const {
+  std::uint64_t h = 14695981039346656037ull;  // FNV-1a
+  for (const unsigned char c : tracker) h = (h ^ c) * 1099511628211ull;
+  std::uint64_t z = (static_cast<std::uint64_t>(seed) ^ h) + 0x9e3779b97f4a7c15ull;  // splitmix64
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  return z ^ (z >> 31);
+}
+
 void FilterOptions::bind(core::IniSection& s) {
   s.add("particles", particles, "initial / fixed particle count")
       .add("adaptive", adaptive, "KLD-sampling adaptive particle count")
@@ -55,7 +64,7 @@ void FilterOptions::validate(const std::string& src) const {
   const std::vector<std::string> rs{"multinomial", "residual", "stratified", "systematic"};
   if (std::find(rs.begin(), rs.end(), resampling) == rs.end()) bad("resampling", "unknown scheme '" + resampling + "'");
   if (adaptive && resampling != "multinomial")
-    bad("resampling", "MRPT's KLD sampling (adaptive = true) resamples multinomially; '" + resampling +
+    bad("resampling", "KLD sampling (adaptive = true) draws multinomially; '" + resampling +
                           "' needs adaptive = false");
   if (motion_model != "gaussian" && motion_model != "thrun") bad("motion_model", "'" + motion_model + "' is neither gaussian nor thrun");
   for (double v : {motion_a1, motion_a2, motion_a3, motion_a4, motion_min_std_xy, motion_min_std_yaw, initial_std_xy,

@@ -80,7 +80,12 @@ void write_heat_map(const std::string& path, const std::string& title, const std
   const cv::Point origin(left, top);
   std::vector<cv::Point> pts;
   for (const auto& [x, y] : polyline) pts.push_back(px(x, y) - origin);
-  if (pts.size() > 1) cv::polylines(area, pts, false, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
+  // White with a dark edge: visible on the colour scale and, in the legend, on white.
+  const auto path_line = [](cv::Mat& m, const std::vector<cv::Point>& p) {
+    cv::polylines(m, p, false, cv::Scalar(60, 60, 60), 4, cv::LINE_AA);
+    cv::polylines(m, p, false, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
+  };
+  if (pts.size() > 1) path_line(area, pts);
   const auto bgr = [](Color c) { return cv::Scalar(c.b, c.g, c.r); };
   for (const auto& m : markers) {
     const cv::Point q = px(m.x, m.y) - origin;
@@ -118,7 +123,7 @@ void write_heat_map(const std::string& path, const std::string& title, const std
   };
   const cv::Rect inside(0, 0, pw, ph);
   if (std::any_of(pts.begin(), pts.end(), [&](const cv::Point& q) { return inside.contains(q); }))
-    entry("antenna path", [&](cv::Point c) { cv::line(img, c - cv::Point(10, 0), c + cv::Point(10, 0), cv::Scalar(120, 120, 120), 3); });
+    entry("antenna path", [&](cv::Point c) { path_line(img, {c - cv::Point(10, 0), c + cv::Point(10, 0)}); });
   for (const auto& m : markers)
     entry(m.name, [&](cv::Point c) {
       if (m.cross) cv::drawMarker(img, c, bgr(m.color), cv::MARKER_CROSS, 16, 2);

@@ -19,6 +19,7 @@
 
 #include "relock/core/error.h"
 #include "relock/core/files.h"
+#include "relock/core/ini_section.h"
 #include "relock/io/csv.h"
 #include "relock/io/png_file.h"
 
@@ -169,6 +170,18 @@ LoadedMap load_ros_yaml(const std::string& path, double max_cells) {
   const auto need = [&](const char* key) {
     if (!y.has(key)) throw Error(path + ": missing key '" + key + "'");
   };
+  // Numbers parsed by relock, not by the YAML node's as<double>(): for text
+  // that is not a double MRPT's getter falls through to an integer parse
+  // that converts DBL_MAX to long long (undefined behaviour, which UBSan
+  // reported on a fuzzed map).
+  const auto number = [&](const char* what, const mrpt::containers::yaml& node) {
+    const std::string text = node.as<std::string>();
+    try {
+      return core::parse_double(text);
+    } catch (const std::invalid_argument&) {
+      throw Error(path + ": key '" + what + "': '" + text + "' is not a number");
+    }
+  };
   ImageMapOptions o;
   o.max_cells = max_cells;
   std::string image;
@@ -177,18 +190,18 @@ LoadedMap load_ros_yaml(const std::string& path, double max_cells) {
     need("resolution");
     need("origin");
     image = y["image"].as<std::string>();
-    o.resolution = y["resolution"].as<double>();
+    o.resolution = number("resolution", y["resolution"]);
     const auto& origin = y["origin"].asSequence();
     if (origin.size() != 3) throw Error(path + ": key 'origin' must be [x, y, yaw]");
-    o.origin_x = origin[0].as<double>();
-    o.origin_y = origin[1].as<double>();
-    const double yaw = origin[2].as<double>();
+    o.origin_x = number("origin", origin[0]);
+    o.origin_y = number("origin", origin[1]);
+    const double yaw = number("origin", origin[2]);
     if (std::abs(yaw) > 1e-9)
       out.warnings.push_back(path + ": origin yaw " + std::to_string(yaw) +
                              " rad is ignored (as most ROS tools do); the map is used unrotated");
-    if (y.has("negate")) o.negate = y["negate"].as<int>() != 0;
-    if (y.has("occupied_thresh")) o.occupied_thresh = y["occupied_thresh"].as<double>();
-    if (y.has("free_thresh")) o.free_thresh = y["free_thresh"].as<double>();
+    if (y.has("negate")) o.negate = number("negate", y["negate"]) != 0;
+    if (y.has("occupied_thresh")) o.occupied_thresh = number("occupied_thresh", y["occupied_thresh"]);
+    if (y.has("free_thresh")) o.free_thresh = number("free_thresh", y["free_thresh"]);
     if (y.has("mode") && y["mode"].as<std::string>() != "trinary")
       out.warnings.push_back(path + ": mode '" + y["mode"].as<std::string>() +
                              "' is read as trinary (free / occupied / unknown)");

@@ -4,6 +4,7 @@
 #include <mrpt/maps/COccupancyGridMap2D.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -303,6 +304,53 @@ TEST(MapLoader, AGridmapHeaderAskingForTooManyCellsIsRefusedBeforeAnyAllocation)
   // A small header passes on to MRPT's reader, which finds no cells.
   const std::string small = test::write_text(d + "/small.gridmap", gridmap_header(1.0f, 1.0f, 0.05f));
   EXPECT_NE(error_of(small).find("small.gridmap: corrupt or truncated map file"), std::string::npos) << error_of(small);
+}
+
+// Every shipped gridmap passes the header check and loads.
+TEST(MapLoader, EveryBundledGridmapLoads) {
+  std::size_t n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(RELOCK_SOURCE_DIR "/maps")) {
+    if (e.path().string().find(".gridmap") == std::string::npos) continue;
+    SCOPED_TRACE(e.path().string());
+    const auto m = load_occupancy_grid(e.path().string());
+    EXPECT_GT(m.grid->getSizeX() * m.grid->getSizeY(), 0u);
+    ++n;
+  }
+  EXPECT_GE(n, 7u);
+}
+
+// The likelihood options' OWA weights come after the cells, with a count
+// MRPT allocates as read: a saved map with that count corrupted is refused.
+TEST(MapLoader, AGridmapAskingForBillionsOfOwaWeightsIsRefused) {
+  const std::string d = test::temp_dir("map_owa");
+  const auto g = make_placed_grid(0.0, 0.0, 37, 23, 0.05, 1.0f);
+  save_gridmap(d + "/g.gridmap.gz", *g);
+  std::string out;
+  ASSERT_EQ(test::run("gzip -dc " + d + "/g.gridmap.gz > " + d + "/g.gridmap", out), 0) << out;
+  EXPECT_NO_THROW(load_occupancy_grid(d + "/g.gridmap"));
+  std::string bytes;
+  {
+    std::ifstream in(d + "/g.gridmap", std::ios::binary);
+    std::ostringstream os;
+    os << in.rdbuf();
+    bytes = os.str();
+  }
+  // Header: name length, name, version, bits per cell, 2 sizes, 5 floats;
+  // then the cells and 78 bytes of options before the count.
+  const std::size_t header = 1 + (static_cast<unsigned char>(bytes[0]) & 0x7F) + 1 + 1 + 8 + 20;
+  const std::size_t bits = static_cast<unsigned char>(bytes[header - 29]);
+  ASSERT_TRUE(bits == 8 || bits == 16) << bits;
+  const std::size_t at = header + g->getSizeX() * g->getSizeY() * (bits / 8) + 78;
+  ASSERT_LE(at + 4, bytes.size());
+  uint32_t count = 0;
+  std::memcpy(&count, bytes.data() + at, 4);
+  EXPECT_EQ(count, g->likelihoodOptions.OWA_weights.size());  // the format as MRPT writes it
+  count = 0xF0000000u;
+  std::memcpy(bytes.data() + at, &count, 4);
+  std::ofstream(d + "/owa.gridmap", std::ios::binary) << bytes;
+  EXPECT_NE(error_of(d + "/owa.gridmap").find("owa.gridmap: corrupt map file (4026531840 OWA likelihood weights)"),
+            std::string::npos)
+      << error_of(d + "/owa.gridmap");
 }
 
 }  // namespace

@@ -259,13 +259,42 @@ void check_gridmap_header(const std::string& path, double max_cells) {
     if (!std::isfinite(v)) throw Error(path + ": corrupt map file (a limit or the resolution is not finite)");
   const double resolution = limits[4];
   if (!(resolution > 0.0)) throw Error(path + ": corrupt map file (resolution " + std::to_string(resolution) + ")");
-  // setSize(): the limits rounded to whole cells, the count from their span.
-  auto cells = [resolution](double lo, double hi) {
-    return std::round((resolution * std::round(hi / resolution) - resolution * std::round(lo / resolution)) / resolution);
+  // setSize(): the limits rounded to whole cells, the count from their span,
+  // in MRPT's single precision (the count decides where the cells end).
+  const float res = limits[4];
+  auto cells = [res](float lo, float hi) {
+    const float lo_r = res * std::round(lo / res), hi_r = res * std::round(hi / res);
+    return std::round((hi_r - lo_r) / res);
   };
-  const double cells_x = cells(limits[0], limits[1]), cells_y = cells(limits[2], limits[3]);
-  if (cells_x < 0 || cells_y < 0) throw Error(path + ": corrupt map file (a maximum limit below its minimum)");
+  const float cells_x = cells(limits[0], limits[1]), cells_y = cells(limits[2], limits[3]);
+  if (!(limits[1] > limits[0]) || !(limits[3] > limits[2]) || cells_x < 0 || cells_y < 0)
+    throw Error(path + ": corrupt map file (a maximum limit below its minimum)");
   check_map_cells(path, cells_x, cells_y, max_cells);
+  // After the cells, the options; the likelihood options end with a vector
+  // of OWA weights whose count MRPT also allocates as read (a fuzzed file
+  // asked for 3.5 GB). Versions >= 1: insertion options (20 bytes: float,
+  // bool, float, float, bool, uint16, float), the likelihood method (int32)
+  // and 13 four-byte and 2 one-byte likelihood options before the count.
+  if (version < 1) return;
+  std::size_t cell_bytes = sizeof(COccupancyGridMap2D::cellType);
+  if (version >= 2) {
+    if (bits_per_cell != 8 && bits_per_cell != 16)
+      throw Error(path + ": corrupt map file (" + std::to_string(bits_per_cell) + " bits per cell)");
+    cell_bytes = bits_per_cell / 8;
+  }
+  std::size_t skip = static_cast<std::size_t>(cells_x) * static_cast<std::size_t>(cells_y) * cell_bytes + 20 + 4 + 54;
+  std::vector<char> chunk(1 << 16);
+  while (skip > 0) {
+    const std::size_t n = std::min(skip, chunk.size());
+    if (!read(chunk.data(), n)) return;  // truncated: MRPT's reader says so
+    skip -= n;
+  }
+  uint32_t owa_weights = 0;
+  if (!read(&owa_weights, 4)) return;
+  // OWA weights weigh a scan's rays: a handful in practice, at most one per ray.
+  constexpr uint32_t kMaxOwaWeights = 1u << 16;
+  if (owa_weights > kMaxOwaWeights)
+    throw Error(path + ": corrupt map file (" + std::to_string(owa_weights) + " OWA likelihood weights)");
 }
 
 }  // namespace

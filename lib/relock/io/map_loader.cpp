@@ -238,7 +238,10 @@ void check_gridmap_header(const std::string& path, double max_cells) {
   name_length &= 0x7F;
   std::string name(name_length, '\0');
   if (!read(name.data(), name.size())) return;
-  if (name != "mrpt::maps::COccupancyGridMap2D" && name != "COccupancyGridMap2D") return;
+  // MRPT's class registry also finds a class by its name without the
+  // namespace (older datasets), whatever namespace the file gives.
+  const auto sep = name.rfind("::");
+  if ((sep == std::string::npos ? name : name.substr(sep + 2)) != "COccupancyGridMap2D") return;
   int version = 0;
   if (old_format) {
     int32_t v = 0;

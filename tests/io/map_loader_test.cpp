@@ -301,6 +301,10 @@ TEST(MapLoader, AGridmapHeaderAskingForTooManyCellsIsRefusedBeforeAnyAllocation)
   EXPECT_NE(error_of(inverted).find("inverted.gridmap: corrupt map file (a maximum limit below its minimum)"),
             std::string::npos)
       << error_of(inverted);
+  // Far more cells than a size_t along x, none along y: no product to hide behind.
+  const std::string flat = test::write_text(d + "/flat.gridmap", gridmap_header(1e30f, 0.01f, 0.05f));
+  EXPECT_NE(error_of(flat).find("flat.gridmap: corrupt map file (a grid without cells)"), std::string::npos)
+      << error_of(flat);
   // A small header passes on to MRPT's reader, which finds no cells.
   const std::string small = test::write_text(d + "/small.gridmap", gridmap_header(1.0f, 1.0f, 0.05f));
   EXPECT_NE(error_of(small).find("small.gridmap: corrupt or truncated map file"), std::string::npos) << error_of(small);

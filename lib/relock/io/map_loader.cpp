@@ -272,6 +272,8 @@ void check_gridmap_header(const std::string& path, double max_cells) {
   const float cells_x = cells(limits[0], limits[1]), cells_y = cells(limits[2], limits[3]);
   if (!(limits[1] > limits[0]) || !(limits[3] > limits[2]) || cells_x < 0 || cells_y < 0)
     throw Error(path + ": corrupt map file (a maximum limit below its minimum)");
+  // Each side bounded before their product (0 cells on one side and 10^32 on the other pass it).
+  if (cells_x < 1 || cells_y < 1) throw Error(path + ": corrupt map file (a grid without cells)");
   check_map_cells(path, cells_x, cells_y, max_cells);
   // After the cells, the options; the likelihood options end with a vector
   // of OWA weights whose count MRPT also allocates as read (a fuzzed file

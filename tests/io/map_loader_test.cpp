@@ -357,5 +357,31 @@ TEST(MapLoader, AGridmapAskingForBillionsOfOwaWeightsIsRefused) {
       << error_of(d + "/owa.gridmap");
 }
 
+// The ROS map_server subset relock reads itself: quoting, comments, CRLF, a
+// document marker; and what it refuses by line (the general parser under
+// MRPT's reader loops for ever on a fuzzed directive line).
+TEST(MapLoader, RosYamlSubsetAndWhatItRefuses) {
+  const std::string d = test::temp_dir("map_yaml_subset");
+  write_image(d + "/m.pgm");
+  const auto ok = load_occupancy_grid(test::write_text(
+      d + "/ok.yaml", "---\r\n# a map\r\nimage: \"m.pgm\"   # quoted\r\nresolution: 0.1\r\norigin: [ -1.0, 2.0 , 0 ]\r\n"
+                      "negate: 0\r\noccupied_thresh: 0.65\r\nfree_thresh: 0.196\r\nmode: 'trinary'\r\n"));
+  EXPECT_NEAR(ok.grid->getXMin(), -1.0, 1e-6);
+  EXPECT_NEAR(ok.grid->getYMin(), 2.0, 1e-6);
+  EXPECT_NEAR(ok.grid->getResolution(), 0.1, 1e-7);
+  test::write_text(d + "/dir.yaml", "image: m.pgm\nresolution: 0.05\n%o2igin: x\n");
+  EXPECT_NE(error_of(d + "/dir.yaml").find("dir.yaml:3: not a ROS map YAML line"), std::string::npos) << error_of(d + "/dir.yaml");
+  test::write_text(d + "/block.yaml", "image: m.pgm\nresolution: 0.05\norigin:\n  - 0\n  - 0\n  - 0\n");
+  EXPECT_NE(error_of(d + "/block.yaml").find("block.yaml:4: not a ROS map YAML line"), std::string::npos)
+      << error_of(d + "/block.yaml");
+  test::write_text(d + "/twice.yaml", "image: m.pgm\nresolution: 0.05\nresolution: 0.1\norigin: [0, 0, 0]\n");
+  EXPECT_NE(error_of(d + "/twice.yaml").find("twice.yaml:3: key 'resolution' given twice"), std::string::npos);
+  test::write_text(d + "/open.yaml", "image: m.pgm\nresolution: 0.05\norigin: [0, 0,\n 0]\n");
+  EXPECT_NE(error_of(d + "/open.yaml").find("open.yaml:3: key 'origin': a list must end in ']' on its line"),
+            std::string::npos);
+  test::write_text(d + "/nan.yaml", "image: m.pgm\nresolution: abc\norigin: [0, 0, 0]\n");
+  EXPECT_NE(error_of(d + "/nan.yaml").find("nan.yaml: key 'resolution': 'abc' is not a number"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace relock::io

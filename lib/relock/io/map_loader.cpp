@@ -1,6 +1,5 @@
 #include "relock/io/map_loader.h"
 
-#include <mrpt/containers/yaml.h>
 #include <mrpt/io/CFileGZInputStream.h>
 #include <mrpt/io/CFileGZOutputStream.h>
 #include <mrpt/maps/COccupancyGridMap2D.h>
@@ -13,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 #include <opencv2/imgcodecs.hpp>
@@ -159,23 +159,91 @@ std::shared_ptr<COccupancyGridMap2D> grid_from_image(const std::string& image_pa
   return grid;
 }
 
+// A ROS map_server YAML is a flat mapping of scalars and one flow sequence
+// (`origin: [x, y, yaw]`). relock reads that subset itself: the general
+// YAML parser under MRPT's reader (libfyaml) loops for ever on some
+// malformed directive lines (found by fuzzing; a hang that ignores SIGTERM)
+// and leaks on others. Anything outside the subset is refused by line.
+struct RosMapYaml {
+  std::map<std::string, std::string> scalars;
+  std::map<std::string, std::vector<std::string>> sequences;
+  bool has(const std::string& k) const { return scalars.count(k) || sequences.count(k); }
+};
+
+std::string trim_blanks(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t");
+  if (b == std::string::npos) return {};
+  return s.substr(b, s.find_last_not_of(" \t") - b + 1);
+}
+
+std::string unquote(const std::string& v) {
+  if (v.size() >= 2 && (v.front() == '"' || v.front() == '\'') && v.back() == v.front()) return v.substr(1, v.size() - 2);
+  return v;
+}
+
+RosMapYaml read_ros_map_yaml(const std::string& path) {
+  constexpr std::uintmax_t kMaxBytes = 1 << 20;  // a map's YAML is a few lines
+  std::error_code ec;
+  if (fs::file_size(path, ec) > kMaxBytes) throw Error(path + ": not a ROS map YAML (larger than 1 MB)");
+  std::ifstream in(path, std::ios::binary);
+  RosMapYaml y;
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (n == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
+    // A comment: from a '#' at the start or after a blank, outside quotes.
+    bool quoted = false;
+    char quote = 0;
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      const char c = line[i];
+      if (quoted) {
+        if (c == quote) quoted = false;
+      } else if (c == '"' || c == '\'') {
+        quoted = true, quote = c;
+      } else if (c == '#' && (i == 0 || line[i - 1] == ' ' || line[i - 1] == '\t')) {
+        line.erase(i);
+        break;
+      }
+    }
+    const std::string t = trim_blanks(line);
+    if (t.empty() || t == "---" || t == "...") continue;
+    const auto colon = line.find(':');
+    const std::string key = colon == std::string::npos ? std::string() : line.substr(0, colon);
+    const bool key_ok = !key.empty() && (std::isalpha(static_cast<unsigned char>(key[0])) || key[0] == '_') &&
+                        std::all_of(key.begin(), key.end(), [](char c) {
+                          return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
+                        });
+    if (!key_ok || (colon + 1 < line.size() && line[colon + 1] != ' ' && line[colon + 1] != '\t'))
+      throw Error(path + ":" + std::to_string(n) + ": not a ROS map YAML line (expected 'key: value')");
+    if (y.has(key)) throw Error(path + ":" + std::to_string(n) + ": key '" + key + "' given twice");
+    const std::string v = trim_blanks(line.substr(colon + 1));
+    if (!v.empty() && v.front() == '[') {
+      if (v.back() != ']') throw Error(path + ":" + std::to_string(n) + ": key '" + key + "': a list must end in ']' on its line");
+      std::vector<std::string> items;
+      const std::string body = v.substr(1, v.size() - 2);
+      if (!trim_blanks(body).empty())
+        for (const auto& item : split_csv_line(body)) items.push_back(unquote(item));
+      y.sequences[key] = items;
+    } else {
+      y.scalars[key] = unquote(v);
+    }
+  }
+  if (in.bad()) throw Error(path + ": read error");
+  return y;
+}
+
 LoadedMap load_ros_yaml(const std::string& path, double max_cells) {
   LoadedMap out;
-  mrpt::containers::yaml y;
-  try {
-    y = mrpt::containers::yaml::FromFile(path);
-  } catch (const std::exception& e) {
-    throw Error(path + ": not valid YAML (" + concise_message(e) + ")");
-  }
+  const RosMapYaml y = read_ros_map_yaml(path);
   const auto need = [&](const char* key) {
     if (!y.has(key)) throw Error(path + ": missing key '" + key + "'");
   };
-  // Numbers parsed by relock, not by the YAML node's as<double>(): for text
-  // that is not a double MRPT's getter falls through to an integer parse
-  // that converts DBL_MAX to long long (undefined behaviour, which UBSan
-  // reported on a fuzzed map).
-  const auto number = [&](const char* what, const mrpt::containers::yaml& node) {
-    const std::string text = node.as<std::string>();
+  const auto scalar = [&](const char* key) -> const std::string& {
+    const auto it = y.scalars.find(key);
+    if (it == y.scalars.end()) throw Error(path + ": key '" + key + "' must be a single value");
+    return it->second;
+  };
+  const auto number = [&](const char* what, const std::string& text) {
     try {
       return core::parse_double(text);
     } catch (const std::invalid_argument&) {
@@ -185,31 +253,25 @@ LoadedMap load_ros_yaml(const std::string& path, double max_cells) {
   ImageMapOptions o;
   o.max_cells = max_cells;
   std::string image;
-  try {
-    need("image");
-    need("resolution");
-    need("origin");
-    image = y["image"].as<std::string>();
-    o.resolution = number("resolution", y["resolution"]);
-    const auto& origin = y["origin"].asSequence();
-    if (origin.size() != 3) throw Error(path + ": key 'origin' must be [x, y, yaw]");
-    o.origin_x = number("origin", origin[0]);
-    o.origin_y = number("origin", origin[1]);
-    const double yaw = number("origin", origin[2]);
-    if (std::abs(yaw) > 1e-9)
-      out.warnings.push_back(path + ": origin yaw " + std::to_string(yaw) +
-                             " rad is ignored (as most ROS tools do); the map is used unrotated");
-    if (y.has("negate")) o.negate = number("negate", y["negate"]) != 0;
-    if (y.has("occupied_thresh")) o.occupied_thresh = number("occupied_thresh", y["occupied_thresh"]);
-    if (y.has("free_thresh")) o.free_thresh = number("free_thresh", y["free_thresh"]);
-    if (y.has("mode") && y["mode"].as<std::string>() != "trinary")
-      out.warnings.push_back(path + ": mode '" + y["mode"].as<std::string>() +
-                             "' is read as trinary (free / occupied / unknown)");
-  } catch (const Error&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw Error(path + ": bad value (" + concise_message(e) + ")");
-  }
+  need("image");
+  need("resolution");
+  need("origin");
+  image = scalar("image");
+  o.resolution = number("resolution", scalar("resolution"));
+  const auto origin = y.sequences.find("origin");
+  if (origin == y.sequences.end() || origin->second.size() != 3)
+    throw Error(path + ": key 'origin' must be [x, y, yaw]");
+  o.origin_x = number("origin", origin->second[0]);
+  o.origin_y = number("origin", origin->second[1]);
+  const double yaw = number("origin", origin->second[2]);
+  if (std::abs(yaw) > 1e-9)
+    out.warnings.push_back(path + ": origin yaw " + std::to_string(yaw) +
+                           " rad is ignored (as most ROS tools do); the map is used unrotated");
+  if (y.has("negate")) o.negate = number("negate", scalar("negate")) != 0;
+  if (y.has("occupied_thresh")) o.occupied_thresh = number("occupied_thresh", scalar("occupied_thresh"));
+  if (y.has("free_thresh")) o.free_thresh = number("free_thresh", scalar("free_thresh"));
+  if (y.has("mode") && scalar("mode") != "trinary")
+    out.warnings.push_back(path + ": mode '" + scalar("mode") + "' is read as trinary (free / occupied / unknown)");
   const std::string img = resolve_path(image, fs::path(path).parent_path().string());
   if (!fs::exists(img)) throw Error(path + ": key 'image' names '" + img + "', which does not exist");
   out.grid = grid_from_image(img, o, path + ": key 'origin'");

@@ -733,7 +733,8 @@ Json agreement_json(const Trackers& trackers, double disagree_m, const std::func
         << " deg, " << std::setprecision(2)
         << (a->constant_offset ? "the same along the path (spread " : "changing along the path (spread ") << a->spread
         << " m): "
-        << (a->constant_offset ? "is the map in another frame than the tag survey?" : "is the track lost?");
+        << (a->constant_offset ? "a map in another frame than the tag survey, or a track held on a look-alike place?"
+                               : "is the track lost?");
       warn(w.str());
     }
   }

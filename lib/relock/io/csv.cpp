@@ -15,13 +15,6 @@
 namespace relock::io {
 namespace {
 
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r\n");
-  return s.substr(b, e - b + 1);
-}
-
 template <typename T>
 std::string shortest(T v) {
   char text[64];
@@ -30,6 +23,13 @@ std::string shortest(T v) {
 }
 
 }  // namespace
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return {};
+  const auto e = s.find_last_not_of(" \t\r\n");
+  return s.substr(b, e - b + 1);
+}
 
 std::string exact_decimal(double v) { return shortest(v); }
 std::string exact_decimal(float v) { return shortest(v); }

@@ -59,6 +59,9 @@ class CsvReader {
 std::string exact_decimal(double v);
 std::string exact_decimal(float v);
 
+/// The text without the blanks and line ends around it.
+std::string trim(const std::string& s);
+
 /// Splits a line at commas and trims blanks around each field.
 std::vector<std::string> split_csv_line(const std::string& line);
 

@@ -170,12 +170,6 @@ struct RosMapYaml {
   bool has(const std::string& k) const { return scalars.count(k) || sequences.count(k); }
 };
 
-std::string trim_blanks(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t");
-  if (b == std::string::npos) return {};
-  return s.substr(b, s.find_last_not_of(" \t") - b + 1);
-}
-
 std::string unquote(const std::string& v) {
   if (v.size() >= 2 && (v.front() == '"' || v.front() == '\'') && v.back() == v.front()) return v.substr(1, v.size() - 2);
   return v;
@@ -205,7 +199,7 @@ RosMapYaml read_ros_map_yaml(const std::string& path) {
         break;
       }
     }
-    const std::string t = trim_blanks(line);
+    const std::string t = trim(line);
     if (t.empty() || t == "---" || t == "...") continue;
     const auto colon = line.find(':');
     const std::string key = colon == std::string::npos ? std::string() : line.substr(0, colon);
@@ -216,12 +210,12 @@ RosMapYaml read_ros_map_yaml(const std::string& path) {
     if (!key_ok || (colon + 1 < line.size() && line[colon + 1] != ' ' && line[colon + 1] != '\t'))
       throw Error(path + ":" + std::to_string(n) + ": not a ROS map YAML line (expected 'key: value')");
     if (y.has(key)) throw Error(path + ":" + std::to_string(n) + ": key '" + key + "' given twice");
-    const std::string v = trim_blanks(line.substr(colon + 1));
+    const std::string v = trim(line.substr(colon + 1));
     if (!v.empty() && v.front() == '[') {
       if (v.back() != ']') throw Error(path + ":" + std::to_string(n) + ": key '" + key + "': a list must end in ']' on its line");
       std::vector<std::string> items;
       const std::string body = v.substr(1, v.size() - 2);
-      if (!trim_blanks(body).empty())
+      if (!trim(body).empty())
         for (const auto& item : split_csv_line(body)) items.push_back(unquote(item));
       y.sequences[key] = items;
     } else {

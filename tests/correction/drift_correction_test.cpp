@@ -50,6 +50,7 @@ TEST(DriftCorrection, AConstantOffsetIsRemovedByBoth) {
   EXPECT_NEAR(c->mean_error.x(), 0.10, 1e-12);
   EXPECT_LT(mean_target_error(f, c->mean_corrected), 1e-9);
   EXPECT_LT(mean_target_error(f, c->local_corrected), 1e-9);
+  EXPECT_FALSE(c->local_rotation());  // every candidate predicts it exactly: the simplest wins
   ASSERT_TRUE(c->leave_one_out);
   EXPECT_NEAR(c->leave_one_out->raw_m, std::hypot(0.10, 0.05), 1e-12);
   EXPECT_LT(c->leave_one_out->local_m, 1e-9);
@@ -114,6 +115,56 @@ TEST(DriftCorrection, ADriftAlongThePathIsRemovedLocallyNotByTheMean) {
   ASSERT_TRUE(c->leave_one_out);
   EXPECT_LT(c->leave_one_out->local_m, c->leave_one_out->mean_m);
   EXPECT_LT(c->leave_one_out->mean_m, c->leave_one_out->raw_m + 1e-12);
+}
+
+// A heading drift: the whole trajectory, and so every tag localized from
+// it, rotated by 3 degrees about the start. References on both sides of the
+// path err in opposite directions across it; a weighted mean of their
+// errors averages that away (about 5 cm left at the targets, 1 m off the
+// path), a rotation about the target does not.
+TEST(DriftCorrection, AHeadingDriftIsRemovedByTheLocalRotation) {
+  const double yaw = 3.0 * M_PI / 180.0;
+  const auto rotated = [&](const Eigen::Vector3d& p) {
+    return Eigen::Vector3d(std::cos(yaw) * p.x() - std::sin(yaw) * p.y(), std::sin(yaw) * p.x() + std::cos(yaw) * p.y(),
+                           p.z());
+  };
+  Field f;
+  for (int i = 0; i <= 100; ++i) f.path.push_back({0.1 * i, {0.1 * i, 0.0, 0.0}});
+  const auto add = [&](const std::string& epc, double x, double y, core::TagRole role) {
+    rfid::TagResult r;
+    r.tag.epc = epc;
+    r.tag.x = x, r.tag.y = y, r.tag.z = 0.8;
+    r.tag.role = role;
+    r.estimate.status = rfid::TagStatus::kLocated;
+    r.estimate.height_estimated = true;
+    r.estimate.position = rotated({x, y, 0.8});
+    f.results.push_back(r);
+  };
+  for (int k = 0; k <= 5; ++k) {
+    add("L" + std::to_string(k), 2.0 * k, 1.0, core::TagRole::kReference);
+    add("R" + std::to_string(k), 2.0 * k, -1.0, core::TagRole::kReference);
+  }
+  for (int k = 0; k < 5; ++k) add("T" + std::to_string(k), 2.0 * k + 1.0, 1.0, core::TagRole::kTarget);
+  const auto c = correct_drift(f.results, f.path, CorrectionOptions{});
+  ASSERT_TRUE(c);
+  EXPECT_TRUE(c->rejected.empty());
+  EXPECT_TRUE(c->local_rotation());
+  // The translation prior (weight 0.05 against ~2.5 of near references)
+  // pulls t towards the mean error by ~2 % of their difference (<= 0.2 m).
+  EXPECT_LT(mean_target_error(f, c->local_corrected), 0.005);
+  ASSERT_TRUE(c->leave_one_out);
+  EXPECT_LT(c->leave_one_out->local_m, 0.2 * c->leave_one_out->mean_m);
+}
+
+TEST(DriftCorrection, TwoReferencesKeepTheLocalFieldConstant) {
+  Field f = field([](double x) { return Eigen::Vector3d(0.0, 0.02 * x, 0.0); });
+  for (auto& r : f.results)
+    if (r.tag.role == core::TagRole::kReference && r.tag.epc != "R1" && r.tag.epc != "R4")
+      r.estimate.status = rfid::TagStatus::kUnreliable;
+  const auto c = correct_drift(f.results, f.path, CorrectionOptions{});
+  ASSERT_TRUE(c);
+  EXPECT_EQ(c->references.size(), 2u);
+  EXPECT_FALSE(c->local_rotation());  // too few to score a rotation on
 }
 
 TEST(DriftCorrection, NoLocatedReferenceNoCorrection) {

@@ -74,6 +74,8 @@ TEST_F(RunOutputs, SummaryFollowsTheFormat) {
     ASSERT_TRUE(tags["corrected"].is_object()) << t;
     for (const char* k : {"mean", "local"}) EXPECT_TRUE(tags["corrected"][k]["mean_error_m"].is_number()) << t << k;
     EXPECT_EQ(tags["corrected"]["mean_reference_error_m"].size(), 3u);
+    const Json& rotation = tags["corrected"]["local_rotation_prior_m2"];
+    EXPECT_TRUE(rotation.is_null() || rotation.get<double>() > 0) << t;
   }
   for (const char* k : {"accepted", "rejected", "rejected_by_reason", "global_attempts"})
     EXPECT_TRUE(s["trackers"]["rfid"]["segments"].contains(k)) << k;

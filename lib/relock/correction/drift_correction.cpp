@@ -1,6 +1,8 @@
 #include "relock/correction/drift_correction.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -44,19 +46,38 @@ double path_position(const core::Trajectory& trajectory, const Eigen::Vector2d& 
 
 namespace {
 
-// The local correction at an estimate from the references (`skip`: one left out).
+// The local correction at an estimate from the references (`skip`: one left
+// out): the drift field fitted around `at` by weighted least squares, the
+// mean error as a prior of weight prior_weight. With no rotation prior
+// (infinite) the field is a constant there, a weighted mean of the errors.
+// Otherwise it is a translation plus a small rotation about `at`:
+// e(x) = t + θ · perp(x − at), θ with a ridge prior of weight
+// rotation_prior (m²); the correction at `at` is t. A trajectory whose
+// heading has drifted moves its tags by a rotation, so references on either
+// side of a target err in opposite directions across the path, which a
+// weighted mean averages away and a rotation about the target does not.
 Eigen::Vector3d local_correction(const std::vector<ReferenceError>& refs, const Eigen::Vector3d& mean,
-                                 const Eigen::Vector3d& at, double path_s, const CorrectionOptions& o, int skip) {
-  Eigen::Vector3d sum = o.prior_weight * mean;
-  double w_sum = o.prior_weight;
+                                 const Eigen::Vector3d& at, double path_s, const CorrectionOptions& o, int skip,
+                                 double rotation_prior) {
+  const bool rotation = std::isfinite(rotation_prior);
+  // Unknowns: t (x, y, z) and θ; the normal equations, the prior included.
+  Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d b = Eigen::Vector4d::Zero();
+  A.topLeftCorner<3, 3>() = o.prior_weight * Eigen::Matrix3d::Identity();
+  b.head<3>() = o.prior_weight * mean;
+  A(3, 3) = rotation ? rotation_prior : 1.0;
   for (std::size_t k = 0; k < refs.size(); ++k) {
     if (static_cast<int>(k) == skip) continue;
-    const double d = (refs[k].estimated - at).head<2>().norm(), ds = refs[k].path_s - path_s;
-    const double w = std::exp(-0.5 * (d * d / (o.radius_m * o.radius_m) + ds * ds / (o.path_scale_m * o.path_scale_m)));
-    sum += w * refs[k].error();
-    w_sum += w;
+    const Eigen::Vector2d r = (refs[k].estimated - at).head<2>();
+    const double d2 = r.squaredNorm(), ds = refs[k].path_s - path_s;
+    const double w = std::exp(-0.5 * (d2 / (o.radius_m * o.radius_m) + ds * ds / (o.path_scale_m * o.path_scale_m)));
+    Eigen::Matrix<double, 3, 4> J = Eigen::Matrix<double, 3, 4>::Zero();
+    J.leftCols<3>().setIdentity();
+    if (rotation) J(0, 3) = -r.y(), J(1, 3) = r.x();
+    A += w * J.transpose() * J;
+    b += w * J.transpose() * refs[k].error();
   }
-  return sum / w_sum;
+  return A.ldlt().solve(b).head<3>();
 }
 
 Eigen::Vector3d mean_error(const std::vector<ReferenceError>& refs, int skip) {
@@ -74,14 +95,47 @@ struct HeldOutPrediction {
   Eigen::Vector3d mean, local;
 };
 
-std::vector<HeldOutPrediction> held_out_predictions(const std::vector<ReferenceError>& refs, const CorrectionOptions& o) {
+std::vector<HeldOutPrediction> held_out_predictions(const std::vector<ReferenceError>& refs, const CorrectionOptions& o,
+                                                    double rotation_prior) {
   std::vector<HeldOutPrediction> out;
   for (std::size_t k = 0; k < refs.size(); ++k) {
     const int skip = static_cast<int>(k);
     const Eigen::Vector3d m = mean_error(refs, skip);
-    out.push_back({m, local_correction(refs, m, refs[k].estimated, refs[k].path_s, o, skip)});
+    out.push_back({m, local_correction(refs, m, refs[k].estimated, refs[k].path_s, o, skip, rotation_prior)});
   }
   return out;
+}
+
+constexpr double kConstant = std::numeric_limits<double>::infinity();
+
+// The local field's shape, chosen on the references alone, so that it works
+// on data without target truth: the rotation's ridge prior from a path of
+// candidates, from none (a constant field) to a weak one, each scored by
+// its leave-one-out error over the references; the simplest candidate whose
+// score is within one standard error of the best one's wins (the
+// "one-standard-error rule" of cross-validation). A rotation fitted to a few
+// distant references extrapolates the drift wrongly; with too few
+// references to tell, the field stays constant. The candidates' scale is
+// that of the translation prior: prior_weight at the distance radius_m.
+double choose_rotation_prior(const std::vector<ReferenceError>& refs, const CorrectionOptions& o) {
+  if (refs.size() < 3) return kConstant;
+  const double unit = o.prior_weight * o.radius_m * o.radius_m;
+  const std::array<double, 5> candidates{kConstant, 100 * unit, 10 * unit, unit, 0.1 * unit};
+  std::array<double, 5> score{}, standard_error{};
+  for (std::size_t c = 0; c < candidates.size(); ++c) {
+    const auto predicted = held_out_predictions(refs, o, candidates[c]);
+    std::vector<double> e;
+    for (std::size_t k = 0; k < refs.size(); ++k) e.push_back((refs[k].error() - predicted[k].local).norm());
+    const double n = static_cast<double>(e.size());
+    double mean = 0, var = 0;
+    for (double x : e) mean += x / n;
+    for (double x : e) var += (x - mean) * (x - mean) / (n - 1);
+    score[c] = mean, standard_error[c] = std::sqrt(var / n);
+  }
+  const std::size_t best = static_cast<std::size_t>(std::min_element(score.begin(), score.end()) - score.begin());
+  for (std::size_t c = 0; c < candidates.size(); ++c)
+    if (score[c] <= score[best] + standard_error[best]) return candidates[c];
+  return kConstant;
 }
 
 }  // namespace
@@ -110,7 +164,7 @@ std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>
     std::size_t worst = 0;
     double worst_residual = -1.0;
     std::vector<double> residuals;
-    const auto predicted = held_out_predictions(out.references, o);
+    const auto predicted = held_out_predictions(out.references, o, kConstant);
     for (std::size_t k = 0; k < out.references.size(); ++k) {
       const double residual = (out.references[k].error() - predicted[k].local).head<2>().norm();
       residuals.push_back(residual);
@@ -125,18 +179,20 @@ std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>
     out.references.erase(out.references.begin() + static_cast<std::ptrdiff_t>(worst));
   }
   out.mean_error = mean_error(out.references, -1);
+  out.rotation_prior_m2 = choose_rotation_prior(out.references, o);
   for (const auto& r : results) {
     if (r.estimate.status == rfid::TagStatus::kNotLocated) continue;
     const Eigen::Vector3d p = r.estimate.position;
     const double s = path_position(trajectory, p.head<2>());
-    Eigen::Vector3d mean = out.mean_error, local = local_correction(out.references, out.mean_error, p, s, o, -1);
+    Eigen::Vector3d mean = out.mean_error, local =
+        local_correction(out.references, out.mean_error, p, s, o, -1, out.rotation_prior_m2);
     if (!r.estimate.height_estimated) mean.z() = local.z() = 0.0;  // an assumed height stays as assumed
     out.mean_corrected[r.tag.epc] = p - mean;
     out.local_corrected[r.tag.epc] = p - local;
   }
   if (out.references.size() >= 2) {
     LeaveOneOut loo;
-    const auto predicted = held_out_predictions(out.references, o);
+    const auto predicted = held_out_predictions(out.references, o, out.rotation_prior_m2);
     for (std::size_t k = 0; k < out.references.size(); ++k) {
       const auto& ref = out.references[k];
       loo.raw_m += ref.error().norm();

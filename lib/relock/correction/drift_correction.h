@@ -1,6 +1,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -53,6 +55,10 @@ struct CorrectionResult {
   std::vector<ReferenceError> references;  // the ones the correction uses
   std::vector<RejectedReference> rejected;
   Eigen::Vector3d mean_error = Eigen::Vector3d::Zero();
+  /// The local field's rotation prior (m², see correct_drift); infinite:
+  /// the field is a constant around each estimate (a weighted mean).
+  double rotation_prior_m2 = std::numeric_limits<double>::infinity();
+  bool local_rotation() const { return std::isfinite(rotation_prior_m2); }
   std::map<std::string, Eigen::Vector3d> mean_corrected, local_corrected;  // per located tag (targets and references)
   /// The estimates of one correction: "mean" or "local".
   const std::map<std::string, Eigen::Vector3d>& corrected(const std::string& method) const {
@@ -65,7 +71,10 @@ struct CorrectionResult {
 /// subtracts the mean reference error from every target ("Phase ReLock",
 /// IV-D); the local one subtracts the errors of the references near the
 /// target in space and along the path, weighted by both distances and
-/// shrunk towards the mean where none is near. Only located (reliable)
+/// shrunk towards the mean where none is near: a constant field around the
+/// target, or, where the references' leave-one-out shows it predicts
+/// better, a translation plus a rotation about the target (a heading
+/// drift). Only located (reliable)
 /// references count; nullopt when there is none. With 3 or more, the one
 /// whose error differs most from the others' local correction at it, by
 /// more than outlier_m, is left out, and so on until none does: trajectory

@@ -517,6 +517,7 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
       for (const auto& r : corr->rejected) rejected.push_back({{"epc", r.reference.epc}, {"residual_m", r.residual_m}});
       c["references_rejected"] = rejected;
       c["mean_reference_error_m"] = {corr->mean_error.x(), corr->mean_error.y(), corr->mean_error.z()};
+      c["local_rotation_prior_m2"] = number(corr->rotation_prior_m2);  // null: a constant local field
       c["mean"] = by_mean;
       c["local"] = by_local;
       if (corr->leave_one_out) {

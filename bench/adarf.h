@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -124,7 +125,10 @@ inline std::vector<RawRead> read_raw(const Experiment& ex, const fs::path& tmp, 
       r.stop = stop;
       r.freq = std::atoll(line.c_str() + pos[2]);
       r.rssi = std::atof(line.c_str() + pos[4]);
-      r.phase = std::atof(line.c_str() + pos[5]);
+      // The reader reports [0, 2*pi] with both ends, rounded to 15 digits
+      // (6.28318530717959 > 2*pi); relock takes [0, 2*pi), where 2*pi is 0.
+      r.phase = std::fmod(std::atof(line.c_str() + pos[5]), 2.0 * M_PI);
+      if (r.phase < 0.0) r.phase += 2.0 * M_PI;
       r.x = std::atof(line.c_str() + pos[8]);
       out.push_back(std::move(r));
     }

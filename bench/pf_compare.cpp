@@ -18,6 +18,7 @@
 #include <regex>
 #include <sstream>
 
+#include "relock/core/ini_section.h"
 #include "relock/eval/trajectory_metrics.h"
 #include "relock/io/map_loader.h"
 #include "relock/io/rawlog_reader.h"
@@ -224,6 +225,16 @@ void compare(const std::string& name, const std::string& rawlog, const std::stri
   o.max_particles = std::max(o.max_particles, particles);
   o.lf_std_hit = 0.10;
   o.lf_decimation = 10;
+  if (const char* v = std::getenv("RELOCK_BENCH_FILTER")) {
+    // Further [filter] keys for relock's side, as `--set` takes them: "key=value key=value".
+    std::vector<std::string> overrides;
+    std::istringstream words(v);
+    for (std::string w; words >> w;) overrides.push_back("filter." + w);
+    core::IniSection section("filter");
+    o.bind(section);
+    core::load_ini_text("", "RELOCK_BENCH_FILTER", overrides, {section});
+    o.validate("RELOCK_BENCH_FILTER");
+  }
   if (const char* v = std::getenv("RELOCK_BENCH_ICP")) o.icp = std::string(v) == "1";
   if (const char* v = std::getenv("RELOCK_BENCH_RECOVERY")) o.recovery = std::string(v) == "1";
   const core::Pose2D start = gt.poses().front().pose;

@@ -100,6 +100,11 @@ TEST(RunOptions, BadInputNamesTheKey) {
   EXPECT_NE(error_of(cfg("f.ini", "initial_pose = 1 2\n")).find("initial_pose: '1 2'"), std::string::npos);
   EXPECT_NE(error_of(cfg("g.ini", "[filter]\nparticles = many\n")).find("[filter] particles: 'many'"),
             std::string::npos);
+  EXPECT_NE(error_of(cfg("g2.ini", "[filter]\nmotion_time_std_yaw_deg = -1\n"))
+                .find("[filter] motion_time_std_yaw_deg: motion and initial noise must not be negative"),
+            std::string::npos);
+  EXPECT_NE(error_of(cfg("g3.ini", "[filter]\nmotion_time_std_xy = -0.01\n")).find("[filter] motion_time_std_xy: "),
+            std::string::npos);
   EXPECT_NE(error_of(test::write_text(d + "/h.ini", "[filter]\nparticles = 5\n")).find("[input] rawlog is required"),
             std::string::npos);
   EXPECT_NE(error_of(cfg("i.ini", ""), {"filterparticles=3"}).find("expected Section.key=value"), std::string::npos);

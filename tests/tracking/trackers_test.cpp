@@ -113,6 +113,33 @@ TEST(Trackers, FixedCountWithResidualResamplingTracksLabDesks) {
   EXPECT_EQ(t.lidar->particle_count(), o.particles);
 }
 
+// The motion model must cover the odometry's heading noise. The bundled
+// robot's wheels read 2 mm of noise per 50 ms sample over a 0.35 m base: the
+// heading walks by 0.0081 rad per sample, 0.93 deg between two 5 Hz scans,
+// moving or not. A filter whose particles spread less than that between
+// scans cannot follow the heading (each scan finds the whole cloud off and
+// keeps a few survivors): its heading error is larger than the odometry's
+// own noise over one scan interval. With that noise in the model
+// (motion_time_std_*, as config/lab_desks_run.ini states it) the scans hold
+// the heading below it, and lab_desks meets issue 12's 2 cm; with the
+// default model (0.1 deg per update) neither holds (yaw RMSE 2.2 deg, ATE
+// 1.7-2.1 cm over seeds).
+TEST(Trackers, TheMotionModelCoversTheOdometrysHeadingNoise) {
+  const Bundled b = bundled("lab_desks", "lab_desks");
+  const double per_sample_heading = 0.002 * std::sqrt(2.0) / 0.35;  // rad: two wheels' noise over the base
+  const double per_scan_heading_noise_deg = per_sample_heading * std::sqrt(4.0) * 180 / M_PI;  // 20 Hz odometry, 5 Hz scans
+  FilterOptions robot;
+  robot.motion_time_std_yaw = per_sample_heading * std::sqrt(20.0);  // per sqrt(s)
+  robot.motion_time_std_xy = 0.002 / std::sqrt(2.0) * std::sqrt(20.0);  // the mean of two wheels' travel
+  robot.motion_min_std_xy = 0.002;
+  const Tracked with = track(b, robot);
+  EXPECT_LT(with.errors.yaw_rmse_deg, per_scan_heading_noise_deg);
+  EXPECT_LE(with.errors.ate_rmse, 0.02);
+  const Tracked without = track(b, FilterOptions());
+  EXPECT_GT(without.errors.yaw_rmse_deg, per_scan_heading_noise_deg);
+  EXPECT_GT(without.errors.ate_rmse, with.errors.ate_rmse);
+}
+
 TEST(Trackers, LidarTracksTheWarehouseWithoutPeopleWithinFiveCentimetres) {
   EXPECT_LE(track(bundled("warehouse_empty", "warehouse_crowd"), FilterOptions()).errors.ate_rmse, 0.05);
 }

@@ -1,6 +1,7 @@
 #include "relock/tracking/filter_options.h"
 
 #include <algorithm>
+#include <utility>
 #include <vector>
 
 #include "relock/core/error.h"
@@ -37,6 +38,10 @@ void FilterOptions::bind(core::IniSection& s) {
       .add("motion_a4", motion_a4, "gaussian model: deg of yaw std per deg turned")
       .add("motion_min_std_xy", motion_min_std_xy, "m")
       .add_degrees("motion_min_std_yaw_deg", motion_min_std_yaw, "")
+      .add("motion_time_std_xy", motion_time_std_xy,
+           "m of xy std per sqrt(s) elapsed between updates (the odometry's travel random walk)")
+      .add_degrees("motion_time_std_yaw_deg", motion_time_std_yaw,
+                   "heading std per sqrt(s) elapsed between updates (the odometry's heading random walk), deg")
       .add("initial_std_xy", initial_std_xy, "m, spread around a given start pose")
       .add_degrees("initial_std_yaw_deg", initial_std_yaw, "spread around a given start heading")
       .add("lf_std_hit", lf_std_hit, "m, likelihood field: std of a hit")
@@ -67,9 +72,13 @@ void FilterOptions::validate(const std::string& src) const {
     bad("resampling", "KLD sampling (adaptive = true) draws multinomially; '" + resampling +
                           "' needs adaptive = false");
   if (motion_model != "gaussian" && motion_model != "thrun") bad("motion_model", "'" + motion_model + "' is neither gaussian nor thrun");
-  for (double v : {motion_a1, motion_a2, motion_a3, motion_a4, motion_min_std_xy, motion_min_std_yaw, initial_std_xy,
-                   initial_std_yaw})
-    if (!(v >= 0)) bad("motion_a1", "motion and initial noise must not be negative");
+  const std::pair<const char*, double> noises[] = {
+      {"motion_a1", motion_a1}, {"motion_a2", motion_a2}, {"motion_a3", motion_a3}, {"motion_a4", motion_a4},
+      {"motion_min_std_xy", motion_min_std_xy}, {"motion_min_std_yaw_deg", motion_min_std_yaw},
+      {"motion_time_std_xy", motion_time_std_xy}, {"motion_time_std_yaw_deg", motion_time_std_yaw},
+      {"initial_std_xy", initial_std_xy}, {"initial_std_yaw_deg", initial_std_yaw}};
+  for (const auto& [key, v] : noises)
+    if (!(v >= 0)) bad(key, "motion and initial noise must not be negative");
   if (global_seeds < 1 || global_particles < global_seeds) bad("global_particles", "must be >= global_seeds >= 1");
   if (!(global_grid_xy > 0) || !(global_grid_yaw > 0)) bad("global_grid_xy", "grid spacings must be positive");
   if (!(lf_std_hit > 0)) bad("lf_std_hit", "must be positive");

@@ -28,7 +28,15 @@ struct FilterOptions {
   double motion_a2 = 1.75e-5;     // m per deg turned (1 mm per rad: turning in place barely moves the centre)
   double motion_a3 = 2.0;         // deg per m travelled
   double motion_a4 = 0.05;        // deg per deg turned
-  double motion_min_std_xy = 0.005, motion_min_std_yaw = 0.1 * M_PI / 180;
+  double motion_min_std_xy = 0.005, motion_min_std_yaw = 0.1 * M_PI / 180;  // per update
+  // Noise that grows with the time between updates, not with the travel:
+  // wheel encoders' noise per sample walks the heading and the travel even
+  // at rest. Per sqrt(s); 0: off. It belongs to the robot, so the defaults
+  // add none; the bundled simulated robots (2 mm per wheel per 50 ms sample,
+  // 0.35 m base: 0.0081 rad, 1.4 mm per sample) state theirs in config/*_run.ini
+  // (2 deg and 6.3 mm per sqrt(s), the per-update xy floor 2 mm).
+  double motion_time_std_yaw = 0.0;  // rad per sqrt(s)
+  double motion_time_std_xy = 0.0;   // m per sqrt(s)
   double initial_std_xy = 0.1;    // around a given start
   double initial_std_yaw = 5.0 * M_PI / 180;
   double lf_std_hit = 0.05;       // m, likelihood field

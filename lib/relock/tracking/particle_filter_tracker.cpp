@@ -41,6 +41,7 @@ struct ParticleFilterTracker::Impl {
   std::mt19937_64 rng;  // every draw of this filter, seeded by FilterOptions::seed_for(name)
   bool initialized = false;
   std::optional<core::Pose2D> odo_now, odo_at_update;
+  double odo_now_t = 0, odo_at_update_t = 0;  // their times (the motion model's time-driven noise)
   core::Pose2D estimate;
   double w_slow = 0, w_fast = 0;
   double fit_avg = 0;  // fused: the scans' recent fit at the filter's mean (suspect_ratio)
@@ -251,6 +252,7 @@ struct ParticleFilterTracker::Impl {
     if (!initialized) initialize(*scan);
     step(scan.get());
     odo_at_update = odo_now;
+    odo_at_update_t = odo_now_t;
     last_update_t = t;
     ++report.updates;
 
@@ -338,14 +340,31 @@ struct ParticleFilterTracker::Impl {
   // model: MRPT's Gaussian model (its mean and covariance; the draw from the
   // eigenvectors scaled by the square roots of the eigenvalues, as MRPT's
   // CPoseRandomSampler), or Thrun's odometry model (Probabilistic Robotics,
-  // p. 136, with MRPT's parameters and its additional noise).
+  // p. 136, with MRPT's parameters and its additional noise). Either way
+  // the pose also takes the odometry's noise that grows with time, not
+  // travel (motion_time_std_xy, motion_time_std_yaw): wheel odometry's
+  // heading is the difference of two wheels' increments over the wheel
+  // base, so each sample's encoder noise turns it by a random walk, even
+  // at rest; MRPT's floor is per update, so it would change with the scan
+  // rate. A model whose headings spread far less than the odometry's
+  // between two scans (the bundled robot: 0.93 deg, against the default
+  // 0.1) has every scan weigh the cloud down to a few survivors, and along
+  // a direction the scan does not see (an aisle's axis) their mean walks
+  // off far faster than the odometry drifts.
   std::function<core::Pose2D()> motion_sampler() {
     const core::Pose2D inc = relative(*odo_now, odo_at_update ? *odo_at_update : *odo_now);
+    const double elapsed = odo_at_update ? std::max(0.0, odo_now_t - odo_at_update_t) : 0.0;
+    const double time_var_xy = o.motion_time_std_xy * o.motion_time_std_xy * elapsed;
+    const double time_var_yaw = o.motion_time_std_yaw * o.motion_time_std_yaw * elapsed;
     if (motion.modelSelection == mrpt::obs::CActionRobotMovement2D::mmGaussian) {
       mrpt::obs::CActionRobotMovement2D act;
       act.computeFromOdometry(mrpt::poses::CPose2D(inc.x, inc.y, inc.yaw), motion);
       const auto& g = dynamic_cast<const mrpt::poses::CPosePDFGaussian&>(*act.poseChange);
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(g.cov.asEigen());
+      Eigen::Matrix3d cov = g.cov.asEigen();
+      cov(0, 0) += time_var_xy;
+      cov(1, 1) += time_var_xy;
+      cov(2, 2) += time_var_yaw;
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
       const Eigen::Matrix3d Z = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
       const core::Pose2D mean{g.mean.x(), g.mean.y(), g.mean.phi()};
       return [this, Z, mean] {
@@ -360,7 +379,7 @@ struct ParticleFilterTracker::Impl {
     const double s_rot1 = t.alfa1_rot_rot * std::abs(rot1) + t.alfa2_rot_trans * trans;
     const double s_trans = t.alfa3_trans_trans * trans + t.alfa4_trans_rot * (std::abs(rot1) + std::abs(rot2));
     const double s_rot2 = t.alfa1_rot_rot * std::abs(rot2) + t.alfa2_rot_trans * trans;
-    const double s_xy = t.additional_std_XY, s_yaw = t.additional_std_phi;
+    const double s_xy = std::sqrt(t.additional_std_XY * t.additional_std_XY + time_var_xy), s_yaw = std::sqrt(t.additional_std_phi * t.additional_std_phi + time_var_yaw);
     return [=] {
       std::normal_distribution<double> n01(0.0, 1.0);
       const double r1 = rot1 - s_rot1 * n01(rng), tr = trans - s_trans * n01(rng), r2 = rot2 - s_rot2 * n01(rng);
@@ -454,6 +473,7 @@ struct ParticleFilterTracker::Impl {
   void predict_and_apply(double t) {
     step(nullptr);
     odo_at_update = odo_now;
+    odo_at_update_t = odo_now_t;
     last_update_t = t;
     apply_pending();
     estimate = mean();
@@ -476,6 +496,7 @@ struct ParticleFilterTracker::Impl {
       }
       initialized = true;
       odo_at_update = odometry;
+      odo_at_update_t = t;
       last_update_t = t;
       estimate = e.pose;
       fc.seeded_from_rfid = true;
@@ -598,12 +619,14 @@ void ParticleFilterTracker::process(const io::RawlogEvent& event) {
       if (std::isfinite(m.last_odo_t) && o->sample.t - m.last_odo_t > 1.0) m.report.warnings["odometry time jumps over 1 s"]++;
       m.last_odo_t = o->sample.t;
       m.odo_now = o->sample.pose;
+      m.odo_now_t = o->sample.t;
       if (!m.initialized && m.start) {
         // A known start needs no scan: the track begins with the odometry,
         // and a robot without a lidar (or one still blind) is tracked from
         // the RFID poses alone.
         m.initialize_at_start();
         m.odo_at_update = m.odo_now;
+        m.odo_at_update_t = m.odo_now_t;
         m.last_update_t = o->sample.t;
         m.estimate = m.mean();
       }

@@ -42,6 +42,7 @@ add_library(relock STATIC
   relock/lidar/icp_matcher.cpp
   relock/lidar/icp_slam.cpp
   relock/lidar/likelihood_grid.cpp
+  relock/lidar/scan_map_agreement.cpp
   relock/lidar/map_builder.cpp
   relock/lidar/map_options.cpp
   relock/lidar/rbpf_slam.cpp

@@ -28,6 +28,7 @@ add_executable(relock_tests
   lidar/icp_slam_test.cpp
   lidar/distance_transform_test.cpp
   lidar/likelihood_grid_test.cpp
+  lidar/scan_map_agreement_test.cpp
   correction/drift_correction_test.cpp
   report/line_plot_test.cpp
   report/map_canvas_test.cpp

@@ -1,6 +1,7 @@
 // Faults during a run, from simulated lab_desks recordings: the lidar out
 // for 30 s, the RFID reader silent for 30 s, the odometry frozen for 5 s or
-// jumping 1 m. The run goes on with every tracker, and summary.json's
+// jumping 1 m, a reference tag moved, a map shifted or with a shelf the
+// world no longer has. The run goes on with every tracker, and summary.json's
 // "recording" says what happened, where the simulator put it.
 #include <gtest/gtest.h>
 
@@ -9,9 +10,11 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "relock/io/map_loader.h"
 #include "relock/pipeline/run.h"
 #include "relock/sim/scenario.h"
 #include "relock/sim/simulator.h"
+#include "relock/sim/world.h"
 #include "test_util.h"
 
 namespace relock::pipeline {
@@ -165,6 +168,43 @@ TEST(Faults, AMapShiftedByHalfAMetre) {
   }
   // The lidar track is presented against the ground truth as it is: 0.5 m off.
   EXPECT_NEAR(shifted["trackers"]["lidar"]["ate_mean_m"].get<double>(), 0.5, 0.05);
+}
+
+// A shelf across the end of the lab's corridor (x 10.0-10.4, y 2.4-3.6)
+// is in the map but no longer in the world: the scans reach the wall 1.6 m
+// behind where it stood. The likelihood field takes those rays as hits on
+// that wall, so the tracks go on as on the true map: within the clean
+// run's error plus 1 cm (a few per cent of the rays, the shelf's share of
+// the scan, lose their pull along x). The summary's "scan_map" says why:
+// the map's cells the scans see through, scan after scan, are the shelf's
+// face, one cluster (25 cells: its 1.2 m face), and on the true map there
+// is none.
+TEST(Faults, AShelfRemovedFromTheWorld) {
+  const std::string d = test::temp_dir("faults_shelf_map");
+  const sim::Scenario with_shelf =
+      sim::Scenario::load(kScenario, {"world.obstacles=1.0 1.0 11.5 1.8; 1.0 4.2 11.5 5.0; 10.0 2.4 10.4 3.6"});
+  io::save_gridmap(d + "/with_shelf.gridmap.gz", *sim::build_world(with_shelf.world));
+  const Json removed = run_with_faults("shelf_removed", {}, kAll, {"input.map=" + d + "/with_shelf.gridmap.gz"});
+  const Json clean = run_with_faults("shelf_clean", {}, kAll);
+  expect_every_tracker_went_on(removed, kAll);
+  for (const char* t : {"lidar", "fused"}) {
+    const Json& m = removed["trackers"][t]["scan_map"];
+    ASSERT_TRUE(m.is_object()) << t << removed["trackers"][t].dump(1);
+    EXPECT_GE(m["cluster_cells"].get<int>(), 5) << t << m.dump(1);
+    // The cluster lies on the shelf (to a cell: the entry cell of each ray).
+    const auto box = m["cluster_box_m"].get<std::vector<double>>();
+    EXPECT_GE(box[0], 10.0 - 0.05) << t;
+    EXPECT_GE(box[1], 2.4 - 0.05) << t;
+    EXPECT_LE(box[2], 10.4 + 0.05) << t;
+    EXPECT_LE(box[3], 3.6 + 0.05) << t;
+    const Json& c = clean["trackers"][t]["scan_map"];
+    // On the true map, at most a stray cell or two (a desk corner), below
+    // the run's warning (5 cells together).
+    EXPECT_LT(c["cluster_cells"].get<int>(), 5) << t << c.dump(1);
+    EXPECT_GT(m["through_share"].get<double>(), c["through_share"].get<double>()) << t;
+    EXPECT_LT(removed["trackers"][t]["ate_rmse_m"].get<double>(), clean["trackers"][t]["ate_rmse_m"].get<double>() + 0.01)
+        << t;
+  }
 }
 
 }  // namespace

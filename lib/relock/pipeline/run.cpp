@@ -303,6 +303,36 @@ Json isar_json(const tracking::IsarTracker& t) {
   return j;
 }
 
+// A map cell the scans see through in this many scans (2 s at 5 Hz) is no
+// stray ray; this many such cells together (25 cm of an obstacle's face at
+// 5 cm cells) are an obstacle the map has and the world has not.
+constexpr unsigned kSeenThroughScans = 10;
+constexpr std::size_t kSeenThroughCells = 5;
+
+Json scan_map_json(const lidar::ScanMapSummary& m) {
+  Json j;
+  j["scans"] = m.scans;
+  j["rays"] = m.rays;
+  j["matched_share"] = m.share(m.matched);
+  j["short_share"] = m.share(m.short_of_map);
+  j["through_share"] = m.share(m.through_map);
+  j["min_scans"] = m.min_scans;
+  j["persistent_cells"] = m.persistent_cells;
+  j["cluster_cells"] = m.cluster_cells;
+  j["cluster_box_m"] = m.cluster_box ? Json(*m.cluster_box) : Json(nullptr);
+  return j;
+}
+
+std::string seen_through_warning(const std::string& tracker, const lidar::ScanMapSummary& m) {
+  const auto& b = *m.cluster_box;
+  std::ostringstream w;
+  w << std::fixed << std::setprecision(2) << tracker << ": the scans see through the map's obstacle at x " << b[0]
+    << ".." << b[2] << ", y " << b[1] << ".." << b[3] << " m (" << m.cluster_cells << " cells, each in "
+    << m.min_scans << "+ scans): the map has something the world no longer has there (an obstacle removed, a door "
+    << "open), or the track is off";
+  return w.str();
+}
+
 // Trajectories written, errors against the truth: summary "trackers" and metrics.csv.
 struct Scores {
   Json trackers = Json::object();
@@ -346,6 +376,11 @@ Scores score_trackers(const Trackers& trackers, const Inputs& in, const fs::path
     j["seconds"] = tr->report().seconds;
     if (trackers.rfid == tr) j["segments"] = segments_json(trackers.rfid->counts());
     if (trackers.isar == tr) j["isar"] = isar_json(*trackers.isar);
+    if (const auto* pf = dynamic_cast<const tracking::ParticleFilterTracker*>(tr)) {
+      const lidar::ScanMapSummary m = pf->scan_map(kSeenThroughScans);
+      j["scan_map"] = scan_map_json(m);
+      if (m.cluster_cells >= kSeenThroughCells) warn(seen_through_warning(name, m));
+    }
     if (trackers.fused == tr) {
       const auto& f = *trackers.fused->fusion_counts();
       Json poses;

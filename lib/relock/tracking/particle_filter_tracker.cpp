@@ -38,6 +38,7 @@ struct ParticleFilterTracker::Impl {
   mrpt::slam::CMonteCarloLocalization2D pdf;  // the particles (MRPT's container; relock's steps, below)
   mrpt::obs::CActionRobotMovement2D::TMotionModelOptions motion;
   std::unique_ptr<lidar::IcpMatcher> icp;
+  std::unique_ptr<lidar::ScanMapAgreement> scan_map;  // the scans against the map at the estimate
   std::mt19937_64 rng;  // every draw of this filter, seeded by FilterOptions::seed_for(name)
   bool initialized = false;
   std::optional<core::Pose2D> odo_now, odo_at_update;
@@ -303,6 +304,7 @@ struct ParticleFilterTracker::Impl {
     }
     apply_pending();
     estimate = mean();
+    scan_map->add(*scan, estimate);
   }
 
   Eigen::Matrix3d floor_covariance() const {
@@ -568,6 +570,7 @@ ParticleFilterTracker::ParticleFilterTracker(std::string name, std::shared_ptr<c
   m.start = start;
   m.rng.seed(o.seed_for(name_));
   m.grid = lidar::likelihood_grid(*grid);
+  m.scan_map = std::make_unique<lidar::ScanMapAgreement>(*m.grid, o.lf_max_corr_distance);
   auto& lo = m.grid->likelihoodOptions;
   lo.likelihoodMethod = mrpt::maps::COccupancyGridMap2D::lmLikelihoodField_Thrun;
   lo.LF_stdHit = static_cast<float>(o.lf_std_hit);
@@ -642,6 +645,9 @@ const core::Trajectory& ParticleFilterTracker::trajectory() const { return impl_
 const TrackerReport& ParticleFilterTracker::report() const { return impl_->report; }
 std::size_t ParticleFilterTracker::particle_count() const { return impl_->pdf.m_particles.size(); }
 const FusionCounts* ParticleFilterTracker::fusion_counts() const { return impl_->rfid ? &impl_->fc : nullptr; }
+lidar::ScanMapSummary ParticleFilterTracker::scan_map(unsigned min_scans) const {
+  return impl_->scan_map->summary(min_scans);
+}
 const rfid::EstimatorCounts* ParticleFilterTracker::rfid_counts() const {
   return impl_->rfid ? &impl_->rfid->counts() : nullptr;
 }

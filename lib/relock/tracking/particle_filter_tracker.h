@@ -4,6 +4,7 @@
 #include <optional>
 
 #include "relock/core/tag.h"
+#include "relock/lidar/scan_map_agreement.h"
 #include "relock/tracking/filter_options.h"
 #include "relock/tracking/fusion_options.h"
 #include "relock/tracking/rfid_tracker.h"
@@ -69,6 +70,9 @@ class ParticleFilterTracker : public Tracker {
   /// Fused tracking only (else nullptr): the RFID poses' fate, the estimator's counts.
   const FusionCounts* fusion_counts() const;
   const rfid::EstimatorCounts* rfid_counts() const;
+  /// How the scans agreed with the map from the filter's estimate after
+  /// each update (cells seen through in at least `min_scans` scans persist).
+  lidar::ScanMapSummary scan_map(unsigned min_scans) const;
 
  private:
   struct Impl;

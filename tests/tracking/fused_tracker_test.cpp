@@ -6,6 +6,7 @@
 #include <mrpt/obs/CObservation2DRangeScan.h>
 
 #include <random>
+#include <tuple>
 
 #include "relock/eval/trajectory_metrics.h"
 #include "relock/tracking/particle_filter_tracker.h"
@@ -100,12 +101,14 @@ TEST(FusedTracker, StaysWithTheTagsWhereTheCorridorBlindsTheLidar) {
   const Outcome o = track(r, true);
   EXPECT_GT(o.lidar, 0.15) << "the scenario should defeat the lidar alone";
   EXPECT_LT(o.fused, o.lidar / 3);
-  EXPECT_GT(o.counts.injected, 0u);
-  // The fused track moves with the filter's draws: over seeds 1-16 its
-  // error after 1 m has a standard deviation of 0.95 cm around 4.5 cm
-  // (1.28 x rfid), and one seed in two lies above 1.3 x rfid, with MRPT's
-  // global generator (10 of 16) as with the filter's own (7 of 16). The
-  // bound holds for the mean over the 16 seeds (sd of that mean: 0.24 cm).
+  // The lidar is blind along the corridor: the tags move the cloud along it.
+  EXPECT_GT(o.counts.moved_along_blind_axis, 0u);
+  // The fused track moves with the filter's draws. Over seeds 1-16 its
+  // error after 1 m was 4.5 cm (1.28 x rfid, sd of that mean 0.24 cm)
+  // while the filter followed the slipping odometry; with the tags let in
+  // along the blind axis ([fusion] degenerate_std) it is 2.27 cm, 0.64 x
+  // rfid's 3.56 cm. The bound, 0.9 x rfid, is 4 sd of the old mean's
+  // spread above it.
   double sum = o.fused;
   for (unsigned seed = 2; seed <= 16; ++seed) {
     FilterOptions fo;
@@ -115,7 +118,7 @@ TEST(FusedTracker, StaysWithTheTagsWhereTheCorridorBlindsTheLidar) {
     for (const auto& e : r.events) fused.process(e);
     sum += after_1m(fused, r.truth);
   }
-  EXPECT_LE(sum / 16, 1.3 * o.rfid) << "rfid " << o.rfid;
+  EXPECT_LE(sum / 16, 0.9 * o.rfid) << "rfid " << o.rfid;
 }
 
 // warehouse_symmetric: identical aisles and a 5 m lidar, unknown start; the
@@ -158,6 +161,37 @@ TEST(FusedTracker, GarbageRfidDoesNotCaptureTheFilter) {
         if (read.t > t0 && read.t < t1) read.phase = phase(rng);
   const Outcome o = track(r, true, &events);
   EXPECT_LE(o.fused, 1.2 * o.lidar + 0.002) << "rfid " << o.rfid;
+}
+
+// The reference tags surveyed in a frame 1 m off along x (a survey against
+// the wrong corner): the RFID poses are sharp and 1 m from where the scans
+// fit, which lab_desks' end walls tell apart (8 m of range in a 12 m room).
+// The last scan refuses every injection there ([fusion]
+// inject_min_fit_ratio) and the fused track stays with the lidar; without
+// that check the tags' pose gets particles.
+TEST(FusedTracker, SharpTagPosesWhereTheScanDoesNotFitGetNoParticles) {
+  const Recording& r = bundled("lab_desks");
+  core::TagMap shifted;
+  for (core::Tag t : r.tags.tags()) {
+    if (t.y) *t.y += 0.6;
+    shifted.add(t);
+  }
+  const core::Pose2D start = r.truth.poses().front().pose;
+  const auto run = [&](double min_fit_ratio) {
+    FusionOptions f;
+    f.inject_min_fit_ratio = min_fit_ratio;
+    ParticleFilterTracker lidar("lidar", r.grid, {}, start);
+    ParticleFilterTracker fused("fused", r.grid, {}, start, RfidFusion{shifted, r.mounts, {}, f});
+    for (const auto& e : r.events) lidar.process(e), fused.process(e);
+    return std::make_tuple(after_1m(lidar, r.truth), after_1m(fused, r.truth), *fused.fusion_counts());
+  };
+  const auto [lidar, fused, counts] = run(FusionOptions{}.inject_min_fit_ratio);
+  EXPECT_GT(counts.refused_by_lidar, 0u);
+  EXPECT_EQ(counts.injected, 0u);
+  EXPECT_LE(fused, 1.2 * lidar + 0.002);
+  const auto [lidar_unchecked, fused_unchecked, unchecked] = run(0.0);
+  EXPECT_GT(unchecked.injected, 0u);
+  EXPECT_EQ(unchecked.refused_by_lidar, 0u);
 }
 
 // The lidar-only and fused filters run side by side on a recording from its true start.

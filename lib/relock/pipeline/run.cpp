@@ -388,6 +388,8 @@ Scores score_trackers(const Trackers& trackers, const Inputs& in, const fs::path
       poses["down_weighted"] = f.down_weighted;
       poses["rejected_gate"] = f.rejected_gate;
       poses["injected"] = f.injected;
+      poses["refused_by_lidar"] = f.refused_by_lidar;
+      poses["moved_along_blind_axis"] = f.moved_along_blind_axis;
       poses["seeded_from_rfid"] = f.seeded_from_rfid;
       j["rfid_poses"] = poses;
       j["segments"] = segments_json(*trackers.fused->rfid_counts());

@@ -22,11 +22,19 @@ void FusionOptions::bind(core::IniSection& s) {
       .add("inject_shape", inject_shape,
            "cloud: injected particles are the filter's cloud moved onto the RFID pose; gaussian: drawn around it")
       .add("inject_max_std_m", inject_max_std, "only RFID poses this sharp (position std, m) count towards injecting")
+      .add("inject_min_fit_ratio", inject_min_fit_ratio,
+           "an injection where the tags disagree needs the last scan to fit their pose (ICP-aligned) at least this "
+           "share as well as the filter's mean (likelihood field, geometric mean per ray; 0: not asked)")
       .add("max_wait_s", max_wait_s, "a segment pose waits at most this for a scan, then the filter predicts alone")
       .add("suspect_ratio", suspect_ratio,
            "three scans in a row whose fit at the filter's mean is below this share of the recent average make "
            "the RFID estimator check its own track (0: never)")
       .add("suspect_alpha", suspect_alpha, "weight of each scan in that recent average")
+      .add("degenerate_std", degenerate_std,
+           "m; an ICP pose std above this along its weakest direction: the lidar does not see that direction, "
+           "and sharp RFID poses move the cloud along it (0: off)")
+      .add("degenerate_odometry_std", degenerate_odometry_std,
+           "m per m of travel: the odometry's error along that direction, growing linearly while the lidar is blind to it")
       .add("seed_std_xy", seed_std_xy, "m, spread of the particles around the RFID global fix")
       .add_degrees("seed_std_yaw_deg", seed_std_yaw, "heading spread around the RFID global fix");
 }
@@ -52,6 +60,10 @@ void FusionOptions::validate(const std::string& source) const {
   if (!(inject_fraction > 0 && inject_fraction <= 1)) throw Error(source + ": [fusion] inject_fraction must be in (0, 1]");
   if (!(suspect_ratio >= 0 && suspect_ratio < 1)) throw Error(source + ": [fusion] suspect_ratio must be in [0, 1)");
   if (!(suspect_alpha > 0 && suspect_alpha <= 1)) throw Error(source + ": [fusion] suspect_alpha must be in (0, 1]");
+  if (!(degenerate_std >= 0)) throw Error(source + ": [fusion] degenerate_std must be >= 0");
+  positive("degenerate_odometry_std", degenerate_odometry_std);
+  if (!(inject_min_fit_ratio >= 0 && inject_min_fit_ratio <= 1))
+    throw Error(source + ": [fusion] inject_min_fit_ratio must be in [0, 1]");
   if (inject_after < 1) throw Error(source + ": [fusion] inject_after must be >= 1");
 }
 

@@ -32,9 +32,22 @@ struct FusionOptions {
   // only together with the increment).
   std::string inject_shape = "gaussian";
   double inject_max_std = 0.05;    // m; only RFID poses this sharp (position std) count towards injecting
+  double inject_min_fit_ratio = 0.5;  // the last scan must fit the tags' pose this share as well as the filter's mean (0: not asked)
   double max_wait_s = 0.5;         // a segment pose waits at most this for a scan, then the filter predicts alone
   double suspect_ratio = 0.5;      // 3 scans in a row fitting worse than this share of the recent average: the estimator checks its track (0: never)
   double suspect_alpha = 0.05;     // weight of each scan in that average (about the last 20 scans)
+  // The lidar's blind direction (a featureless corridor's axis): where the
+  // ICP pose's std along its weakest direction exceeds degenerate_std, the
+  // filter's confidence along it comes from the odometry alone, whose error
+  // there (wheel slip) is taken to grow by degenerate_odometry_std per m of
+  // travel, linearly (a slip is a bias, not a random walk). Sharp RFID
+  // poses then move the whole cloud along that direction by the Kalman
+  // share of their difference, gated by that growing std (1 dof). 0: off.
+  // Measured (docs/BENCHMARKS.md, "Fused tracking"): corridor_long 0.116 ->
+  // 0.071 m ATE RMSE over 10 seeds, no case worse; flat for an odometry
+  // error of 0.2-0.4 per m (0.1: 0.079 m, 1: 0.080 m).
+  double degenerate_std = 0.1;           // m
+  double degenerate_odometry_std = 0.2;  // m per m of travel
   double seed_std_xy = 0.15;       // m, particles around the RFID global fix (global start)
   double seed_std_yaw = 8.0 * M_PI / 180;
 

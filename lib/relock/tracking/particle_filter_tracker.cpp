@@ -64,6 +64,14 @@ struct ParticleFilterTracker::Impl {
   std::vector<PendingPose> pending;
   unsigned disagreements = 0;
   bool rfid_agrees = false;
+  // Fused, degenerate_std: the direction (unit, map frame) the lidar did
+  // not see at the last scan, and the std the odometry has put along it
+  // since the lidar or a sharp RFID pose last fixed it.
+  std::optional<Eigen::Vector2d> blind_axis;
+  double blind_std = 0;
+  // Fused: the scan of the last update (none after predicting without one),
+  // for the lidar's say on an injection where the tags disagree.
+  mrpt::obs::CObservation2DRangeScan::Ptr last_scan;
 
   std::vector<core::Pose2D> particles() const {
     std::vector<core::Pose2D> out;
@@ -250,6 +258,8 @@ struct ParticleFilterTracker::Impl {
     if (!odo_now) return;  // no motion reference yet
     if (!initialized && rfid && !start) return;  // fused, global start: the RFID fix seeds the particles
     if (!initialized) initialize(*scan);
+    last_scan = scan;
+    const core::Pose2D moved = relative(*odo_now, odo_at_update ? *odo_at_update : *odo_now);
     step(scan.get());
     odo_at_update = odo_now;
     last_update_t = t;
@@ -263,9 +273,7 @@ struct ParticleFilterTracker::Impl {
       // still matches some nearby wall. A fit well below its recent average
       // (a kidnap, a crowd) makes the RFID estimator check its own track on
       // the path from here, independently of the filter.
-      const double ll = grid->computeObservationLikelihood(*scan, mrpt::poses::CPose3D(guess.x, guess.y, 0, guess.yaw, 0, 0));
-      const double rays = std::max(1.0, static_cast<double>(valid) / std::max(1u, o.lf_decimation));
-      const double fit = std::exp(ll / rays);
+      const double fit = scan_fit(*scan, guess);
       const auto& f = fusion.fusion;
       // Three poor scans in a row (0.6 s at 5 Hz): one is noise (a person
       // passing, the end of a corridor coming into range).
@@ -284,6 +292,7 @@ struct ParticleFilterTracker::Impl {
       for (std::size_t i = 0; i < log_w.size(); ++i) pdf.m_particles[i].log_w = log_w[i];
       pdf.normalizeWeights();
     }
+    if (rfid && fusion.fusion.degenerate_std > 0) follow_blind_axis(m, std::hypot(moved.x, moved.y));
     if (o.recovery && icp) {
       // AMCL's slow and fast averages of the scan fit (here the share of scan
       // points ICP matches). Particles are injected only when the fit is poor
@@ -305,6 +314,91 @@ struct ParticleFilterTracker::Impl {
     apply_pending();
     estimate = mean();
     scan_map->add(*scan, estimate);
+  }
+
+  // The lidar's blind direction from this scan's ICP pose: its weakest
+  // position direction, when the likelihood's curvature leaves it a std
+  // above degenerate_std (along a featureless corridor). While it stays
+  // blind, the odometry's error along it grows with the travel, linearly:
+  // a wheel slip overstates every step alike. Without an ICP pose (a poor
+  // fit) nothing is known of the geometry, and nothing is moved.
+  void follow_blind_axis(const std::optional<core::PoseMeasurement>& m, double ds) {
+    const auto& f = fusion.fusion;
+    if (!m) {
+      blind_axis.reset();
+      blind_std = 0;
+      return;
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(m->covariance.topLeftCorner<2, 2>());
+    if (!(std::sqrt(std::max(0.0, eig.eigenvalues()(1))) > f.degenerate_std)) {
+      blind_axis.reset();
+      blind_std = 0;
+      return;
+    }
+    Eigen::Vector2d u = eig.eigenvectors().col(1).normalized();
+    if (blind_axis && blind_axis->dot(u) < 0) u = -u;
+    if (!blind_axis) blind_std = 0;  // the cloud's own spread holds what the lidar gave until now
+    blind_axis = u;
+    blind_std += f.degenerate_odometry_std * ds;
+  }
+
+  // A sharp RFID pose along the lidar's blind direction: the cloud moved
+  // rigidly along it by the Kalman share of the difference, the filter's
+  // variance there being its cloud's plus what the odometry may have put
+  // in since (blind_std). The lidar has nothing to say along it and the
+  // cloud has no particles 0.3 m ahead to weigh, so the weights could not
+  // move it there (they follow the slipping odometry instead). Returns
+  // whether it moved; a difference beyond even that reach (1 dof, 99.9 %)
+  // is left to the gate and the injection streak.
+  bool move_along_blind_axis(const core::PoseMeasurement& z, const Eigen::Matrix3d& raw_covariance) {
+    const auto& f = fusion.fusion;
+    const Eigen::Vector2d u = *blind_axis;
+    if (std::sqrt(u.dot(raw_covariance.topLeftCorner<2, 2>() * u)) > f.inject_max_std) return false;
+    const double r = u.dot(z.covariance.topLeftCorner<2, 2>() * u);
+    const core::Pose2D m = mean();
+    const double d = u.dot(Eigen::Vector2d(z.pose.x - m.x, z.pose.y - m.y));
+    const double cloud = u.dot(covariance().topLeftCorner<2, 2>() * u);
+    const double p = cloud + blind_std * blind_std;
+    constexpr double kChi2OneDof999 = 10.83;
+    if (d * d > kChi2OneDof999 * (p + r)) return false;
+    const double k = p / (p + r);
+    for (auto& q : pdf.m_particles) q.d.x += k * d * u.x(), q.d.y += k * d * u.y();
+    blind_std = std::sqrt(std::max(0.0, (1 - k) * p - cloud));
+    ++fc.moved_along_blind_axis;
+    return true;
+  }
+
+  // The scan's fit (geometric mean of the likelihood field per ray used) at a pose.
+  double scan_fit(const mrpt::obs::CObservation2DRangeScan& scan, const core::Pose2D& at) const {
+    std::size_t valid = 0;
+    for (std::size_t i = 0; i < scan.getScanSize(); ++i) valid += scan.getScanRangeValidity(i);
+    const double rays = std::max(1.0, static_cast<double>(valid) / std::max(1u, o.lf_decimation));
+    return std::exp(grid->computeObservationLikelihood(scan, mrpt::poses::CPose3D(at.x, at.y, 0, at.yaw, 0, 0)) / rays);
+  }
+
+  // Whether the last scan lets particles go to where the tags put the
+  // robot: it must fit there at least inject_min_fit_ratio as well as where
+  // the filter is; "there" may be refined by ICP from the tags' pose (they
+  // are centimetres and degrees off), but only to a pose nearer theirs than
+  // the filter's: ICP from a pose 0.6 m off across a corridor converges
+  // back to where the filter is. (Within the tags' gate instead was too
+  // strict: a relocalized fix a few degrees off was refused on lab_kidnap.)
+  // Identical aisles, a featureless corridor, or a kidnapped robot's
+  // scan that no longer fits where the filter is, pass; a sharp but wrong
+  // RFID pose in a place the scan does not fit (the mirror aisle across a
+  // rack, warehouse_crowd) does not. Without a scan (predicting alone) the
+  // tags decide.
+  bool lidar_allows(const core::PoseMeasurement& z) const {
+    const auto& f = fusion.fusion;
+    if (!(f.inject_min_fit_ratio > 0) || !last_scan || !icp) return true;
+    const core::Pose2D here = mean();
+    double there = scan_fit(*last_scan, z.pose);
+    if (const auto aligned = icp->align(*last_scan, z.pose)) {
+      const auto& a = aligned->pose;
+      if (std::hypot(a.x - z.pose.x, a.y - z.pose.y) < std::hypot(a.x - here.x, a.y - here.y))
+        there = std::max(there, scan_fit(*last_scan, a));
+    }
+    return there >= f.inject_min_fit_ratio * scan_fit(*last_scan, here);
   }
 
   Eigen::Matrix3d floor_covariance() const {
@@ -454,6 +548,10 @@ struct ParticleFilterTracker::Impl {
 
   // No scan for a while and an RFID pose waiting: predict alone, then weigh.
   void predict_and_apply(double t) {
+    // No scan: the lidar sees no direction, and the RFID poses weigh as usual.
+    blind_axis.reset();
+    blind_std = 0;
+    last_scan.reset();
     step(nullptr);
     odo_at_update = odo_now;
     last_update_t = t;
@@ -508,9 +606,18 @@ struct ParticleFilterTracker::Impl {
       const double vxy = so.odometry_std_xy * so.odometry_std_xy * ds, vyaw = so.odometry_std_yaw * so.odometry_std_yaw * ds;
       const Eigen::Matrix3d carried = floor_covariance() + diagonal(vxy, vxy, vyaw);
       z.covariance = p.m.covariance * f.covariance_scale + carried;
+      // Along the lidar's blind direction the tags move the cloud; the gate
+      // and the weights then take the rest, the weights without that
+      // direction (already taken).
+      Eigen::Matrix3d blind = Eigen::Matrix3d::Zero();
+      bool moved = false;
+      if (blind_axis && !p.relocalization) {
+        moved = move_along_blind_axis(z, p.m.covariance);
+        blind.topLeftCorner<2, 2>() = blind_std * blind_std * (*blind_axis) * blind_axis->transpose();
+      }
       const core::Pose2D m = mean();
       const Eigen::Vector3d d(m.x - z.pose.x, m.y - z.pose.y, core::wrap_to_pi(m.yaw - z.pose.yaw));
-      const double d2 = d.dot((covariance() + z.covariance).ldlt().solve(d));
+      const double d2 = d.dot((covariance() + z.covariance + blind).ldlt().solve(d));
       if (!(d2 <= f.gate_chi2)) {
         ++fc.rejected_gate;
         rfid_agrees = false;
@@ -526,6 +633,11 @@ struct ParticleFilterTracker::Impl {
         // streak of contradicting segments and a search with a margin over
         // every other place: it injects at once.
         if (++disagreements >= f.inject_after || p.relocalization) {
+          if (!lidar_allows(z)) {
+            ++fc.refused_by_lidar;
+            disagreements = 0;
+            continue;
+          }
           inject_around(z.pose, z.covariance, f.inject_fraction, f.inject_shape == "cloud");
           disagreements = 0;
         }
@@ -542,6 +654,10 @@ struct ParticleFilterTracker::Impl {
       if (p.increment) {
         w.pose = compose(p.increment->pose, shift);
         w.covariance = p.increment->covariance * f.covariance_scale + carried;
+      }
+      if (moved) {
+        constexpr double kUnmeasured = 1e4;  // m^2: no information along the blind direction
+        w.covariance.topLeftCorner<2, 2>() += kUnmeasured * (*blind_axis) * blind_axis->transpose();
       }
       RobustPoseMeasurementModel("rfid", w, f.gate_chi2, f.outlier_weight).weigh(particles(), log_w);
       for (std::size_t i = 0; i < log_w.size(); ++i) pdf.m_particles[i].log_w = log_w[i];

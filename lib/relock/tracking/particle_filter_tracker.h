@@ -32,6 +32,8 @@ struct FusionCounts {
   std::size_t down_weighted = 0;   // of those, beyond the 95 % ellipse of the filter: the heavy tail held them
   std::size_t rejected_gate = 0;   // beyond the gate: not used
   std::size_t injected = 0;        // particles put where the tags say (lidar collapse or persistent disagreement)
+  std::size_t refused_by_lidar = 0;  // injections the last scan refused (inject_min_fit_ratio)
+  std::size_t moved_along_blind_axis = 0;  // moved the cloud along a direction the lidar does not see (degenerate_std)
   bool seeded_from_rfid = false;   // a global start seeded from the RFID fix
 };
 

@@ -178,10 +178,12 @@ TEST(FusedTracker, SharpTagPosesWhereTheScanDoesNotFitGetNoParticles) {
   }
   const core::Pose2D start = r.truth.poses().front().pose;
   const auto run = [&](double min_fit_ratio) {
-    FusionOptions f;
-    f.inject_min_fit_ratio = min_fit_ratio;
+    RfidFusion with_tags;
+    with_tags.tags = shifted;
+    with_tags.mounts = r.mounts;
+    with_tags.fusion.inject_min_fit_ratio = min_fit_ratio;
     ParticleFilterTracker lidar("lidar", r.grid, {}, start);
-    ParticleFilterTracker fused("fused", r.grid, {}, start, RfidFusion{shifted, r.mounts, {}, f});
+    ParticleFilterTracker fused("fused", r.grid, {}, start, with_tags);
     for (const auto& e : r.events) lidar.process(e), fused.process(e);
     return std::make_tuple(after_1m(lidar, r.truth), after_1m(fused, r.truth), *fused.fusion_counts());
   };

@@ -4,6 +4,7 @@
 #include <optional>
 
 #include "relock/core/tag.h"
+#include "relock/lidar/scan_map_agreement.h"
 #include "relock/tracking/filter_options.h"
 #include "relock/tracking/fusion_options.h"
 #include "relock/tracking/rfid_tracker.h"
@@ -31,6 +32,8 @@ struct FusionCounts {
   std::size_t down_weighted = 0;   // of those, beyond the 95 % ellipse of the filter: the heavy tail held them
   std::size_t rejected_gate = 0;   // beyond the gate: not used
   std::size_t injected = 0;        // particles put where the tags say (lidar collapse or persistent disagreement)
+  std::size_t refused_by_lidar = 0;  // injections the last scan refused (inject_min_fit_ratio)
+  std::size_t moved_along_blind_axis = 0;  // moved the cloud along a direction the lidar does not see (degenerate_std)
   bool seeded_from_rfid = false;   // a global start seeded from the RFID fix
 };
 
@@ -69,6 +72,9 @@ class ParticleFilterTracker : public Tracker {
   /// Fused tracking only (else nullptr): the RFID poses' fate, the estimator's counts.
   const FusionCounts* fusion_counts() const;
   const rfid::EstimatorCounts* rfid_counts() const;
+  /// How the scans agreed with the map from the filter's estimate after
+  /// each update (cells seen through in at least `min_scans` scans persist).
+  lidar::ScanMapSummary scan_map(unsigned min_scans) const;
 
  private:
   struct Impl;

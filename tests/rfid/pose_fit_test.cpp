@@ -8,6 +8,7 @@
 #include <cmath>
 #include <random>
 
+#include "relock/core/odometry.h"
 #include "relock/rfid/phase_model.h"
 #include "relock/rfid/window_smoother.h"
 
@@ -146,6 +147,86 @@ TEST(WindowSmoother, NoiselessSegmentsAreRecoveredFromAWrongStart) {
   }
   EXPECT_LT(s.rms, 1e-3);
   EXPECT_EQ(s.covariance.rows(), 15);
+}
+
+// A straight run of N steps of d with heading noise only: the heading
+// error is a random walk, and the sideways error its sum over the steps,
+// each step taken along its mid heading (core::integrate_wheels). In closed
+// form: var(yaw) = q N d, var(y) = q d^3 (N^3 / 3 - N / 12) (-> q L^3 / 3),
+// cov(y, yaw) = q d^2 N^2 / 2; the along-track error alone: var(x) = q_s N d.
+TEST(OdometryCovariance, StraightRunMatchesTheClosedForm) {
+  const int N = 15;
+  const double d = 0.01;
+  std::vector<core::Pose2D> path;
+  std::vector<double> travel;
+  for (int k = 0; k <= N; ++k) path.push_back({0.3 + d * k, -1.0, 0.0}), travel.push_back(k ? d : 0.0);
+  // The same run seen from another frame: the covariance is the increment's, in path[0]'s frame.
+  std::vector<core::Pose2D> turned;
+  for (const auto& p : path) turned.push_back(core::compose({2.0, 1.0, 2.0}, p));
+  OdometryNoise noise;
+  noise.along = 0.0;
+  noise.yaw = 0.08;
+  noise.lateral = 0.0;
+  const double q = noise.yaw * noise.yaw;
+  for (const auto* p : {&path, &turned}) {
+    const Eigen::Matrix3d P = odometry_increment_covariance(*p, travel, noise);
+    EXPECT_NEAR(P(2, 2), q * N * d, 1e-12);
+    EXPECT_NEAR(P(1, 1), q * d * d * d * (N * N * N / 3.0 - N / 12.0), 1e-12);
+    EXPECT_NEAR(P(1, 2), q * d * d * N * N / 2.0, 1e-12);
+    EXPECT_NEAR(P(0, 0), 0.0, 1e-12);
+  }
+  noise.along = 0.014, noise.yaw = 0.0;
+  const Eigen::Matrix3d A = odometry_increment_covariance(path, travel, noise);
+  EXPECT_NEAR(A(0, 0), 0.014 * 0.014 * N * d, 1e-12);
+  EXPECT_NEAR(A(1, 1), 0.0, 1e-12);
+  noise.along = 0.0, noise.lateral = 0.003;
+  EXPECT_NEAR(odometry_increment_covariance(path, travel, noise)(1, 1), 0.003 * 0.003 * N * d, 1e-12);
+}
+
+// Against the simulator's noise model: wheels of a differential drive with
+// independent Gaussian errors per sample, integrated by
+// core::integrate_wheels along a curve. The propagated covariance must be
+// the sampled one; the tolerance is the sampling error of a variance over
+// n runs (relative sqrt(2 / n) = 2.2 % for n = 4000) times 4.5.
+TEST(OdometryCovariance, MatchesMonteCarloOfNoisyWheelsOnACurve) {
+  const double b = 0.35, sigma = 0.002, d = 0.01;  // wheel base, per wheel per step, step length
+  const int N = 20;
+  const double curvature = 0.6;  // 1 / m
+  std::vector<core::Pose2D> path{{0.0, 0.0, 0.3}};
+  std::vector<double> travel{0.0};
+  for (int k = 1; k <= N; ++k) {
+    path.push_back(core::integrate_wheels(path.back(), d - curvature * d * b / 2, d + curvature * d * b / 2, b));
+    travel.push_back(d);
+  }
+  // Per step: along variance sigma^2 / 2, heading 2 sigma^2 / b^2; per metre of travel:
+  OdometryNoise noise;
+  noise.along = std::sqrt(sigma * sigma / 2 / d);
+  noise.yaw = std::sqrt(2 * sigma * sigma / (b * b) / d);
+  noise.lateral = 0.0;
+  const Eigen::Matrix3d P = odometry_increment_covariance(path, travel, noise);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> wheel(0.0, sigma);
+  const int runs = 4000;
+  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  const core::Pose2D end = core::relative(path.back(), path.front());
+  for (int r = 0; r < runs; ++r) {
+    core::Pose2D p = path.front();
+    for (int k = 1; k <= N; ++k)
+      p = core::integrate_wheels(p, d - curvature * d * b / 2 + wheel(rng), d + curvature * d * b / 2 + wheel(rng), b);
+    const core::Pose2D e = core::relative(p, path.front());
+    const Eigen::Vector3d v(e.x - end.x, e.y - end.y, core::wrap_to_pi(e.yaw - end.yaw));
+    S += v * v.transpose();
+    sum += v;
+  }
+  S = S / runs - (sum / runs) * (sum / runs).transpose();
+  const double tol = 4.5 * std::sqrt(2.0 / runs);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(S(i, i) / P(i, i), 1.0, tol) << i;
+  // The sideways error goes with the heading error (about sqrt(3) / 2 on a
+  // line); an independent xy random walk would say 0.
+  const double corr = P(1, 2) / std::sqrt(P(1, 1) * P(2, 2)), sampled = S(1, 2) / std::sqrt(S(1, 1) * S(2, 2));
+  EXPECT_GT(corr, 0.8);
+  EXPECT_NEAR(sampled, corr, 4.5 * (1 - corr * corr) / std::sqrt(runs));
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "relock/rfid/window_smoother.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 namespace relock::rfid {
@@ -42,6 +43,34 @@ double window_cost(const WindowProblem& pb, const std::vector<core::Pose2D>& x) 
   }
   const Eigen::Vector3d r0 = prior_residual(x[0], pb.prior);
   return f + r0.dot(pb.prior_information * r0);
+}
+
+Eigen::Matrix3d odometry_increment_covariance(const std::vector<core::Pose2D>& path, const std::vector<double>& travel,
+                                              const OdometryNoise& noise) {
+  // First-order propagation of the pose error e = (dx, dy, dyaw) in
+  // path[0]'s frame: e_k = F e_{k-1} + G n_k, n_k the step's own error in
+  // the frame of the pose it starts from.
+  Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
+  if (path.empty()) return P;
+  core::Pose2D prev{0.0, 0.0, 0.0};
+  for (std::size_t k = 1; k < path.size(); ++k) {
+    const core::Pose2D cur = core::relative(path[k], path[0]);
+    const core::Pose2D step = core::relative(cur, prev);
+    const double d = std::max(k < travel.size() ? travel[k] : 0.0, 0.0);
+    // The step is taken along its mid heading (core::integrate_wheels), so
+    // its heading error also turns it sideways by half its length.
+    const double half = 0.5 * std::hypot(step.x, step.y);
+    const double qs = noise.along * noise.along * d, qy = noise.yaw * noise.yaw * d, ql = noise.lateral * noise.lateral * d;
+    Eigen::Matrix3d Q;
+    Q << qs, 0, 0, 0, half * half * qy + ql, half * qy, 0, half * qy, qy;
+    const double c = std::cos(prev.yaw), s = std::sin(prev.yaw);
+    Eigen::Matrix3d F, G;
+    F << 1, 0, -(cur.y - prev.y), 0, 1, cur.x - prev.x, 0, 0, 1;
+    G << c, -s, 0, s, c, 0, 0, 0, 1;
+    P = F * P * F.transpose() + G * Q * G.transpose();
+    prev = cur;
+  }
+  return P;
 }
 
 WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {

@@ -33,6 +33,27 @@ struct WindowSolution {
   int iterations = 0;
 };
 
+/// A differential drive's odometry noise as random walks over the travel,
+/// each a standard deviation per sqrt(m): along the path (the wheels'
+/// mean), the heading (their difference), and sideways (slip; the wheels
+/// themselves do not move the robot sideways).
+struct OdometryNoise {
+  double along = 0.02;    // m per sqrt(m)
+  double yaw = 0.1;       // rad per sqrt(m)
+  double lateral = 0.0;   // m per sqrt(m)
+};
+
+/// The covariance of the odometry's increment from path[0] to path.back(),
+/// in path[0]'s frame, propagated step by step along the odometry's own
+/// poses (`travel[k]`: the travel of the step into path[k]; [0] unused).
+/// Why not independent x, y, yaw: the sideways error of an increment is the
+/// heading error integrated over its travel, so it grows as travel^3 / 3
+/// and goes with the heading error (correlation sqrt(3) / 2 on a line),
+/// where an independent xy random walk lets the window slide the path
+/// sideways without turning it.
+Eigen::Matrix3d odometry_increment_covariance(const std::vector<core::Pose2D>& path, const std::vector<double>& travel,
+                                              const OdometryNoise& noise);
+
 /// Levenberg-Marquardt over the anchors' poses; the phase offsets are
 /// eliminated in closed form as in fit_pose (each piece's Jacobian rows
 /// centred on their mean: the Schur complement).

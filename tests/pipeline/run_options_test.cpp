@@ -48,7 +48,8 @@ TEST(RunOptions, SaveThenLoadGivesTheSameOptions) {
 
 TEST(RunOptions, RfidSectionsSaveAndLoadSymmetrically) {
   RunOptions a = RunOptions::load(demo(), {"segment.length_m=0.2", "window.refit=rigid", "global_start.grid_m=0.5",
-                                           "segment.odometry_std_yaw_deg=3"});
+                                           "segment.odometry_std_yaw_deg=3", "window.odometry_covariance=propagated",
+                                           "window.odometry_std_lateral_m=0.004", "window.output=smoothed"});
   const std::string saved = test::temp_dir("run_options_rfid") + "/config.ini";
   a.save(saved);
   const RunOptions b = RunOptions::load(saved);
@@ -57,6 +58,9 @@ TEST(RunOptions, RfidSectionsSaveAndLoadSymmetrically) {
   EXPECT_DOUBLE_EQ(b.rfid.global.grid_m, 0.5);
   EXPECT_NEAR(b.rfid.segment.odometry_std_yaw, 3 * M_PI / 180, 1e-12);
   EXPECT_DOUBLE_EQ(b.rfid.segment.fit.read_correlation_m, a.rfid.segment.fit.read_correlation_m);
+  EXPECT_EQ(b.rfid.window.odometry_covariance, "propagated");
+  EXPECT_DOUBLE_EQ(b.rfid.window.odometry_std_lateral, 0.004);
+  EXPECT_EQ(b.rfid.window.output, "smoothed");
 }
 
 TEST(RunOptions, IsarSectionSavesAndLoadsSymmetrically) {
@@ -107,6 +111,11 @@ TEST(RunOptions, BadInputNamesTheKey) {
   EXPECT_NE(error_of(d + "/none.ini").find("none.ini: no such file"), std::string::npos);
   EXPECT_NE(error_of(cfg("k.ini", "[segment]\nlength_m = 0\n")).find("[segment] length_m must be > 0"), std::string::npos);
   EXPECT_NE(error_of(cfg("l.ini", "[window]\nrefit = maybe\n")).find("[window] refit: 'maybe'"), std::string::npos);
+  EXPECT_NE(error_of(cfg("l2.ini", "[window]\nodometry_covariance = full\n")).find("[window] odometry_covariance: 'full'"),
+            std::string::npos);
+  EXPECT_NE(error_of(cfg("l3.ini", "[window]\noutput = later\n")).find("[window] output: 'later'"), std::string::npos);
+  EXPECT_NE(error_of(cfg("l4.ini", "[window]\nodometry_std_lateral_m = -1\n")).find("[window] odometry_std_lateral_m must be >= 0"),
+            std::string::npos);
   EXPECT_NE(error_of(cfg("m.ini", "[global_start]\np_detect = 2\n")).find("[global_start] need 0 < p_false"),
             std::string::npos);
   EXPECT_NE(error_of(cfg("n.ini", "[segment]\nlength = 1\n")).find("[segment] unknown key 'length'"), std::string::npos);

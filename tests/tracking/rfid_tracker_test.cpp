@@ -30,6 +30,7 @@ std::unique_ptr<RfidTracker> track(const Recording& r, bool known_start, const c
   if (known_start) start = r.truth.poses().front().pose;
   auto t = std::make_unique<RfidTracker>(tags ? *tags : r.tags, r.mounts, o, start);
   for (const auto& e : r.events) t->process(e);
+  t->finish();
   return t;
 }
 
@@ -100,6 +101,26 @@ TEST(RfidTracker, LabDesksBeatsOdometryTenfold) {
   }
 }
 
+// [window] odometry_covariance = propagated: the odometry between anchors
+// weighs by its covariance propagated along the samples, so that the
+// window cannot slide the path sideways without turning it (the sideways
+// error of a differential drive is its heading error integrated). On
+// lab_desks (2 mm per wheel per sample, slips) it is the better model:
+// 10-seed means 1.26 -> 0.90 cm (docs/BENCHMARKS.md); on this recording
+// 1.69 -> 0.97 cm.
+TEST(RfidTracker, PropagatedOdometryCovarianceTracksLabDesksCloser) {
+  const Recording& r = bundled("lab_desks");
+  RfidTrackingOptions diagonal, propagated;
+  diagonal.window.odometry_covariance = "diagonal";
+  propagated.window.odometry_covariance = "propagated";
+  const auto d = track(r, true, nullptr, diagonal), p = track(r, true, nullptr, propagated);
+  const auto ed = eval::trajectory_errors(d->trajectory(), r.truth), ep = eval::trajectory_errors(p->trajectory(), r.truth);
+  ASSERT_TRUE(ed && ep && ed->ate_mean_after_1m && ep->ate_mean_after_1m);
+  EXPECT_LT(*ep->ate_mean_after_1m, 0.8 * *ed->ate_mean_after_1m);
+  EXPECT_LT(ep->yaw_rmse_deg, ed->yaw_rmse_deg);
+  EXPECT_DOUBLE_EQ(ep->coverage, 1.0);
+}
+
 // rho = 0.99: reflections nearly as strong as the line of sight, a
 // position-dependent phase error of up to ~1 rad. With each piece's
 // multipath variance measured from its RSSI the joint window trusts those
@@ -120,6 +141,35 @@ TEST(RfidTracker, StrongMultipathMeasuredFromTheRssiWeighsLess) {
   ASSERT_TRUE(em && ef && em->ate_mean_after_1m && ef->ate_mean_after_1m);
   EXPECT_LT(*em->ate_mean_after_1m, *ef->ate_mean_after_1m);
   EXPECT_DOUBLE_EQ(em->coverage, 1.0);
+}
+
+// [window] output = smoothed: each pose as the window left it, about 1 m
+// of travel after the causal estimate (the heading then has the next
+// segments' reads and the path's direction to them). The causal track is
+// the same as without the option; the smoothed one lags until the
+// recording ends, then covers it.
+TEST(RfidTracker, SmoothedOutputSettlesEachPoseOnceTheWindowHasPassedIt) {
+  const Recording& r = bundled("lab_o");
+  RfidTrackingOptions o;
+  o.window.output = "smoothed";
+  const auto causal = track(r, true);
+  RfidTracker t(r.tags, r.mounts, o, r.truth.poses().front().pose);
+  for (const auto& e : r.events) t.process(e);
+  ASSERT_FALSE(t.smoothed_trajectory().empty());
+  // Before the end: settled about window.length_m (1 m, 5 s at 0.2 m/s) behind.
+  EXPECT_LT(t.smoothed_trajectory().end_time(), t.causal_trajectory().end_time() - 3.0);
+  EXPECT_GT(t.smoothed_trajectory().end_time(), t.causal_trajectory().end_time() - 10.0);
+  t.finish();
+  EXPECT_EQ(&t.trajectory(), &t.smoothed_trajectory());
+  EXPECT_DOUBLE_EQ(t.smoothed_trajectory().end_time(), t.causal_trajectory().end_time());
+  ASSERT_EQ(causal->trajectory().size(), t.causal_trajectory().size());
+  EXPECT_DOUBLE_EQ(causal->trajectory().poses().back().pose.x, t.causal_trajectory().poses().back().pose.x);
+  const auto ec = eval::trajectory_errors(t.causal_trajectory(), r.truth), es = eval::trajectory_errors(t.trajectory(), r.truth);
+  ASSERT_TRUE(ec && es && ec->ate_mean_after_1m && es->ate_mean_after_1m);
+  EXPECT_DOUBLE_EQ(es->coverage, 1.0);
+  // Bundled lab_o, known start: causal 3.81 cm, 2.12 deg; smoothed 3.66 cm, 1.49 deg.
+  EXPECT_LT(es->yaw_rmse_deg, ec->yaw_rmse_deg);
+  EXPECT_LT(*es->ate_mean_after_1m, *ec->ate_mean_after_1m);
 }
 
 TEST(RfidTracker, RfidSilentFor30sTheTrackGoesOnByOdometryAndRelocks) {

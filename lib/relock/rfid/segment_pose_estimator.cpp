@@ -73,7 +73,15 @@ void WindowOptions::bind(core::IniSection& s) {
       .add("rssi_noise_db", rssi_noise_db, "RSSI spread that is not multipath (shadowing, reader noise), dB")
       .add("multipath_correlation_m", multipath_correlation_m,
            "joint: reads closer than this along the path share their multipath error (a piece counts travel / "
-           "this independent reads)");
+           "this independent reads)")
+      .add("odometry_covariance", odometry_covariance,
+           "joint: the odometry between anchors weighs by its covariance propagated along the samples (propagated: "
+           "sideways error from the heading error) | diagonal (x, y, yaw independent random walks)")
+      .add("odometry_std_lateral_m", odometry_std_lateral,
+           "propagated: sideways slip of the odometry, m per sqrt(m) travelled")
+      .add("output", output,
+           "the rfid tracker's trajectory: causal (each pose as estimated then) | smoothed (fixed-lag: each pose "
+           "once the window no longer moves it)");
 }
 
 void WindowOptions::validate(const std::string& source) const {
@@ -83,6 +91,11 @@ void WindowOptions::validate(const std::string& source) const {
   core::require_positive(source, "window", "phase_std_rad", phase_std);
   if (!(rssi_noise_db >= 0)) throw Error(source + ": [window] rssi_noise_db must be >= 0");
   core::require_positive(source, "window", "multipath_correlation_m", multipath_correlation_m);
+  if (odometry_covariance != "propagated" && odometry_covariance != "diagonal")
+    throw Error(source + ": [window] odometry_covariance: '" + odometry_covariance + "' is not propagated or diagonal");
+  if (!(odometry_std_lateral >= 0)) throw Error(source + ": [window] odometry_std_lateral_m must be >= 0");
+  if (output != "causal" && output != "smoothed")
+    throw Error(source + ": [window] output: '" + output + "' is not causal or smoothed");
 }
 
 // The fit data of a stretch of path: reads grouped per link into gap-free,
@@ -432,6 +445,28 @@ void SegmentPoseEstimator::push_anchor() {
   }
 }
 
+Eigen::Matrix3d SegmentPoseEstimator::odometry_information(std::size_t from, std::size_t to) const {
+  const double ds = std::max(at(to).travel - at(from).travel, 1e-3);
+  if (wo_.odometry_covariance == "diagonal") {
+    const double vxy = so_.odometry_std_xy * so_.odometry_std_xy * ds, vyaw = so_.odometry_std_yaw * so_.odometry_std_yaw * ds;
+    return Eigen::Vector3d(1 / vxy, 1 / vxy, 1 / vyaw).asDiagonal();
+  }
+  thread_local std::vector<core::Pose2D> path;
+  thread_local std::vector<double> travel;
+  path.clear();
+  travel.clear();
+  for (std::size_t s = from; s <= to; ++s) {
+    path.push_back(at(s).odometry);
+    travel.push_back(s > from ? at(s).travel - at(s - 1).travel : 0.0);
+  }
+  const Eigen::Matrix3d P = odometry_increment_covariance(path, travel, {so_.odometry_std_xy, so_.odometry_std_yaw, wo_.odometry_std_lateral});
+  // A floor for anchors a sample or two apart (a jump in the odometry): one
+  // step's sideways error is its heading error, a rank-deficient pair.
+  const double floor = 1e-3 * so_.odometry_std_xy * so_.odometry_std_xy * ds;
+  return (P + Eigen::Vector3d(floor, floor, 1e-3 * so_.odometry_std_yaw * so_.odometry_std_yaw * ds).asDiagonal().toDenseMatrix())
+      .inverse();
+}
+
 bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEstimate& est, const std::vector<char>& skip) {
   const std::size_t A0 = anchors_.front();
   const Stretch st = build(A0, A0, skip);
@@ -443,9 +478,7 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
   pb.odometry_information.resize(M);
   for (std::size_t j = 1; j < M; ++j) {
     pb.odometry[j] = core::relative(at(anchors_[j]).odometry, at(anchors_[j - 1]).odometry);
-    const double ds = std::max(at(anchors_[j]).travel - at(anchors_[j - 1]).travel, 1e-3);
-    const double vxy = so_.odometry_std_xy * so_.odometry_std_xy * ds, vyaw = so_.odometry_std_yaw * so_.odometry_std_yaw * ds;
-    pb.odometry_information[j] = Eigen::Vector3d(1 / vxy, 1 / vxy, 1 / vyaw).asDiagonal();
+    pb.odometry_information[j] = odometry_information(anchors_[j - 1], anchors_[j]);
   }
   pb.prior = prior_pose_;
   {
@@ -599,7 +632,10 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {
   start_anchors(first);
   doubts_ = 0;
   fixed_path_.clear();
-  for (std::size_t s = first; s <= newest(); ++s) fixed_path_.push_back({at(s).t, at(s).world});
+  for (std::size_t s = first; s <= newest(); ++s) {
+    fixed_path_.push_back({at(s).t, at(s).world});
+    at(s).placed = true;
+  }
   ++counts_.global_fixes;
   est.accepted = true;
   return est;
@@ -612,6 +648,7 @@ void SegmentPoseEstimator::trim() {
   if (!tracking_) search_start_ = std::max(search_start_, keep);
   const std::size_t from = keep > base_ ? keep - 1 : base_;  // one more: reads interpolate from it
   while (base_ < from) {
+    if (samples_.front().placed) settled_.push_back({samples_.front().t, samples_.front().world});
     samples_.pop_front();
     ++base_;
   }
@@ -641,6 +678,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::add_odometry(double t, cons
     samples_.push_back({t, odometry, core::compose(prev.world, inc), prev.travel + ds});
     if (tracking_) grow_covariance(ds);
   }
+  samples_.back().placed = tracking_;
   place_pending();
   std::optional<SegmentEstimate> out;
   const double travel = samples_.back().travel;
@@ -669,6 +707,15 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::add_odometry(double t, cons
   return out;
 }
 
+std::vector<core::TimedPose2D> SegmentPoseEstimator::take_settled(bool all) {
+  if (all)
+    for (const auto& smp : samples_)
+      if (smp.placed) settled_.push_back({smp.t, smp.world});
+  std::vector<core::TimedPose2D> out;
+  out.swap(settled_);
+  return out;
+}
+
 void SegmentPoseEstimator::suspect() {
   if (!tracking_ || suspected_ || samples_.empty()) return;
   suspected_ = true;
@@ -679,6 +726,7 @@ void SegmentPoseEstimator::reanchor(const core::Pose2D& pose, const Eigen::Matri
   if (samples_.empty()) return;
   const core::Pose2D old = at(newest()).world;
   move_rigidly(base_, newest(), old, pose);
+  for (auto& smp : samples_) smp.placed = true;
   prior_pose_ = core::compose(pose, core::relative(prior_pose_, old));
   cov_ = covariance;
   if (!tracking_) {

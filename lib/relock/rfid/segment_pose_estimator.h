@@ -71,6 +71,23 @@ struct WindowOptions {
   // The fit's covariance and the global start keep [segment]
   // read_correlation_m.
   double multipath_correlation_m = 0.05;  // 0.15 with rssi_multipath on lab_o (docs/BENCHMARKS.md)
+  // "joint": the weight of the odometry between consecutive anchors.
+  // "propagated": its covariance propagated along the odometry samples
+  // between them ([segment] odometry_std_xy along the path,
+  // odometry_std_yaw_deg the heading, odometry_std_lateral_m sideways), so
+  // that the sideways error is the heading error integrated over the travel
+  // (rfid::odometry_increment_covariance); "diagonal": x, y and yaw
+  // independent random walks. Default "diagonal": "propagated" is better for
+  // the RFID-only track in 4 of the 5 cases measured (docs/BENCHMARKS.md)
+  // and the fused track gets better too, but not as much as the RFID-only
+  // one, so that two fused-tracker tests comparing the two fail.
+  std::string odometry_covariance = "diagonal";
+  double odometry_std_lateral = 0.002;  // m per sqrt(m): sideways slip, "propagated" only
+  // The RFID tracker's trajectory: "causal" (each sample's pose as it was
+  // estimated then: the last segment estimate carried by the odometry) or
+  // "smoothed" (fixed-lag: each sample's pose once the window no longer
+  // moves it, about length_m later; complete at the recording's end).
+  std::string output = "causal";
 
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;
@@ -154,12 +171,17 @@ class SegmentPoseEstimator {
   void reanchor(const core::Pose2D& pose, const Eigen::Matrix3d& covariance);
 
   const EstimatorCounts& counts() const { return counts_; }
+  /// Fixed-lag smoothing: the placed samples that left the buffer since the
+  /// last call (the window will not move them again), oldest first; with
+  /// `all` (the recording's end) also every placed sample still held.
+  std::vector<core::TimedPose2D> take_settled(bool all = false);
 
  private:
   struct Sample {
     double t;
     core::Pose2D odometry, world;
     double travel;  // cumulative antenna travel, m
+    bool placed = false;  // its world pose comes from a fix (not dead reckoning before the first one)
   };
   struct PlacedRead {
     std::size_t sample;  // absolute index of the sample before the read (or at it)
@@ -207,6 +229,7 @@ class SegmentPoseEstimator {
   void start_anchors(std::size_t first);
   void push_anchor();
   bool smooth(const core::Pose2D& current_guess, SegmentEstimate& est, const std::vector<char>& skip);
+  Eigen::Matrix3d odometry_information(std::size_t from, std::size_t to) const;
   std::vector<core::RfidRead> pending_;
   bool tracking_ = false;
   bool relocalizing_ = false;  // lost after tracking: the next fixes search around the dead-reckoned pose
@@ -219,6 +242,7 @@ class SegmentPoseEstimator {
   std::size_t suspect_start_ = 0;
   Eigen::Matrix3d cov_ = Eigen::Matrix3d::Identity();
   std::vector<core::TimedPose2D> fixed_path_;
+  std::vector<core::TimedPose2D> settled_;  // take_settled()
   EstimatorCounts counts_;
 };
 

@@ -6,7 +6,18 @@ namespace relock::tracking {
 
 RfidTracker::RfidTracker(const core::TagMap& tags, core::AntennaMounts mounts, const RfidTrackingOptions& o,
                          std::optional<core::Pose2D> start)
-    : estimator_(tags, std::move(mounts), o.segment, o.window, o.global, start) {}
+    : estimator_(tags, std::move(mounts), o.segment, o.window, o.global, start), smoothed_output_(o.window.output == "smoothed") {}
+
+void RfidTracker::take_settled(bool all) {
+  for (const auto& p : estimator_.take_settled(all))
+    if (smoothed_.empty() || p.t > smoothed_.end_time()) smoothed_.push_back(p);
+}
+
+void RfidTracker::finish() {
+  const auto t0 = std::chrono::steady_clock::now();
+  take_settled(true);
+  report_.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
 
 void RfidTracker::process(const io::RawlogEvent& event) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -30,6 +41,7 @@ void RfidTracker::process(const io::RawlogEvent& event) {
         estimates_.push_back(std::move(*e));
       }
       if (estimator_.localized() && (traj_.empty() || t > traj_.end_time())) traj_.push_back({t, estimator_.pose()});
+      take_settled(false);
     }
   }
   report_.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -30,7 +30,12 @@ class RfidTracker : public Tracker {
               std::optional<core::Pose2D> start);
   std::string name() const override { return "rfid"; }
   void process(const io::RawlogEvent& event) override;
-  const core::Trajectory& trajectory() const override { return traj_; }
+  void finish() override;
+  /// [window] output: the causal track, or the fixed-lag smoothed one
+  /// (complete after finish()).
+  const core::Trajectory& trajectory() const override { return smoothed_output_ ? smoothed_ : traj_; }
+  const core::Trajectory& causal_trajectory() const { return traj_; }
+  const core::Trajectory& smoothed_trajectory() const { return smoothed_; }
   const TrackerReport& report() const override { return report_; }
 
   const std::vector<rfid::SegmentEstimate>& estimates() const { return estimates_; }
@@ -38,7 +43,9 @@ class RfidTracker : public Tracker {
 
  private:
   rfid::SegmentPoseEstimator estimator_;
-  core::Trajectory traj_;
+  core::Trajectory traj_, smoothed_;
+  bool smoothed_output_ = false;
+  void take_settled(bool all);
   TrackerReport report_;
   std::vector<rfid::SegmentEstimate> estimates_;
   double last_odo_t_ = -1e300;

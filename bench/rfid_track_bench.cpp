@@ -3,7 +3,7 @@
 // error, the global fix's error after 1 m of travel, and timings.
 //
 //   relock_rfid_track_bench SCENARIO.ini [--seeds N] [--set Section.key=value ...]
-//                           [--known-start] [--with-lidar] [--isar] [--run Section.key=value ...] [--trace]
+//                           [--known-start] [--with-lidar] [--isar] [--run Section.key=value ...] [--trace] [--structure]
 // --set changes the scenario (simulation), --run the tracker's options
 // ([segment], [window], [global_start], [fusion], [isar], [filter]). --with-lidar also runs
 // the lidar-only and the fused particle filters on the scenario's map.
@@ -11,6 +11,10 @@
 // --known-start, else from the segment estimator's global start) and
 // localizes the target tags (Phase ReLock) from its trajectory, the true
 // one and the odometry's.
+// --structure prints the RFID track's error in the robot's frame (along-track,
+// cross-track, heading: mean and spread after 1 m), by phase within the
+// segment, for the accepted segment estimates, and what their covariance
+// claims.
 // --trace prints every RFID estimate (time, outcome, error, reason). A
 // scenario with [path] kidnap adds each tracker's time to be back within
 // 0.3 m for good.
@@ -75,6 +79,35 @@ double travel_at(const core::Trajectory& truth, double t) {
   return s;
 }
 
+// The error's structure in the robot's frame (--structure): along-track,
+// cross-track and heading, their mean (bias) and spread, once 1 m has been
+// travelled; for the causal trajectory by phase within the segment (time
+// since the last accepted segment estimate over the segment's duration), and
+// for the accepted segment estimates themselves.
+struct ErrorStats {
+  std::vector<double> along, cross, yaw;
+  void add(const core::Pose2D& est, const core::Pose2D& truth) {
+    const double dx = est.x - truth.x, dy = est.y - truth.y, c = std::cos(truth.yaw), s = std::sin(truth.yaw);
+    along.push_back(c * dx + s * dy);
+    cross.push_back(-s * dx + c * dy);
+    yaw.push_back(core::wrap_to_pi(est.yaw - truth.yaw) * 180 / M_PI);
+  }
+  static std::pair<double, double> mean_std(const std::vector<double>& v) {
+    if (v.empty()) return {NAN, NAN};
+    const double m = std::accumulate(v.begin(), v.end(), 0.0) / v.size();
+    double q = 0;
+    for (double x : v) q += (x - m) * (x - m);
+    return {m, std::sqrt(q / v.size())};
+  }
+  void print(const char* what) const {
+    const auto [am, as] = mean_std(along);
+    const auto [cm, cs] = mean_std(cross);
+    const auto [ym, ys] = mean_std(yaw);
+    std::printf("        %-22s n %5zu  along %+7.2f +- %5.2f cm  cross %+7.2f +- %5.2f cm  yaw %+6.2f +- %5.2f deg\n", what,
+                along.size(), 100 * am, 100 * as, 100 * cm, 100 * cs, ym, ys);
+  }
+};
+
 }  // namespace
 
 int run(int argc, char** argv) {
@@ -84,7 +117,7 @@ int run(int argc, char** argv) {
   }
   std::string scenario_path = argv[1];
   unsigned seeds = 10;
-  bool known_start = false, with_lidar = false, with_isar = false, trace = false;
+  bool known_start = false, with_lidar = false, with_isar = false, trace = false, structure = false;
   std::vector<std::string> sets, runs;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -95,6 +128,7 @@ int run(int argc, char** argv) {
     else if (a == "--with-lidar") with_lidar = true;
     else if (a == "--isar") with_isar = true;
     else if (a == "--trace") trace = true;
+    else if (a == "--structure") structure = true;
     else {
       std::fprintf(stderr, "error: unknown argument '%s'\n", a.c_str());
       return 2;
@@ -167,6 +201,7 @@ int run(int argc, char** argv) {
         if (const auto* rf = std::get_if<io::RfidEvent>(&e)) reads.insert(reads.end(), rf->reads.begin(), rf->reads.end());
       }
     }
+    rfid.finish();
     if (isar) {
       isar->finish();
       const auto ei = eval::trajectory_errors(isar->trajectory(), truth);
@@ -218,6 +253,49 @@ int run(int argc, char** argv) {
         std::printf("        t %7.2f %s %-3s err %6.3f rms %.3f n %zu  %s\n", est.t - truth.start_time(), est.global ? "global " : "segment",
                     est.accepted ? "ok" : "no", tp ? std::hypot(est.pose.x - tp->x, est.pose.y - tp->y) : NAN, est.rms, est.n_reads, est.reason.c_str());
       }
+    if (structure) {
+      constexpr int kPhases = 5;
+      std::vector<ErrorStats> by_phase(kPhases);
+      ErrorStats all, segments, all_runs;
+      std::vector<double> seg_t;
+      for (const auto& est : rfid.estimates())
+        if (est.accepted && !est.global) seg_t.push_back(est.t);
+      for (const auto& p : rfid.causal_trajectory().poses()) {
+        const auto tp = truth.interpolate(p.t);
+        if (!tp || travel_at(truth, p.t) < 1.0) continue;
+        all.add(p.pose, *tp);
+        const auto next = std::upper_bound(seg_t.begin(), seg_t.end(), p.t - 1e-9);
+        if (next == seg_t.begin() || next == seg_t.end()) continue;
+        const double phase = (p.t - *(next - 1)) / (*next - *(next - 1));
+        by_phase[std::min(kPhases - 1, static_cast<int>(phase * kPhases))].add(p.pose, *tp);
+      }
+      for (const auto& est : rfid.estimates())
+        if (est.accepted && !est.global && travel_at(truth, est.t) >= 1.0)
+          if (const auto tp = truth.interpolate(est.t)) segments.add(est.pose, *tp);
+      all.print("causal track after 1 m");
+      ErrorStats smoothed;
+      for (const auto& p : rfid.smoothed_trajectory().poses())
+        if (const auto tp = truth.interpolate(p.t); tp && travel_at(truth, p.t) >= 1.0) smoothed.add(p.pose, *tp);
+      smoothed.print("smoothed track");
+      for (int k = 0; k < kPhases; ++k) {
+        char what[64];
+        std::snprintf(what, sizeof what, "  segment phase %.1f-%.1f", double(k) / kPhases, double(k + 1) / kPhases);
+        by_phase[k].print(what);
+      }
+      segments.print("segment estimates");
+      {
+        double sx = 0, sy = 0;
+        std::size_t n = 0;
+        for (const auto& est : rfid.estimates())
+          if (est.accepted && !est.global && travel_at(truth, est.t) >= 1.0)
+            sx += est.covariance(2, 2), sy += est.covariance(0, 0) + est.covariance(1, 1), ++n;
+        // What the estimates claim (the RMS of their covariance): against the spread above, whether the
+        // error is what the data allow or a modelling error the covariance does not know of.
+        std::printf("        %-22s yaw std %.2f deg, position std %.2f cm\n", "claimed by them", std::sqrt(sx / n) * 180 / M_PI,
+                    100 * std::sqrt(sy / n));
+      }
+
+    }
     const auto kidnaps = sim::parse_rows(s.path.kidnap, 4);
     for (std::size_t k = 0; k < kidnaps.size(); ++k) {
       const double tk = truth.start_time() + kidnaps[k][0];

@@ -49,7 +49,8 @@ TEST(RunOptions, SaveThenLoadGivesTheSameOptions) {
 TEST(RunOptions, RfidSectionsSaveAndLoadSymmetrically) {
   RunOptions a = RunOptions::load(demo(), {"segment.length_m=0.2", "window.refit=rigid", "global_start.grid_m=0.5",
                                            "segment.odometry_std_yaw_deg=3", "window.odometry_covariance=propagated",
-                                           "window.odometry_std_lateral_m=0.004", "window.output=smoothed"});
+                                           "window.odometry_std_lateral_m=0.004", "window.output=smoothed",
+                                           "window.odometry_huber=2.5"});
   const std::string saved = test::temp_dir("run_options_rfid") + "/config.ini";
   a.save(saved);
   const RunOptions b = RunOptions::load(saved);
@@ -61,6 +62,7 @@ TEST(RunOptions, RfidSectionsSaveAndLoadSymmetrically) {
   EXPECT_EQ(b.rfid.window.odometry_covariance, "propagated");
   EXPECT_DOUBLE_EQ(b.rfid.window.odometry_std_lateral, 0.004);
   EXPECT_EQ(b.rfid.window.output, "smoothed");
+  EXPECT_DOUBLE_EQ(b.rfid.window.odometry_huber, 2.5);
 }
 
 TEST(RunOptions, IsarSectionSavesAndLoadsSymmetrically) {
@@ -112,6 +114,8 @@ TEST(RunOptions, BadInputNamesTheKey) {
   EXPECT_NE(error_of(cfg("k.ini", "[segment]\nlength_m = 0\n")).find("[segment] length_m must be > 0"), std::string::npos);
   EXPECT_NE(error_of(cfg("l.ini", "[window]\nrefit = maybe\n")).find("[window] refit: 'maybe'"), std::string::npos);
   EXPECT_NE(error_of(cfg("l2.ini", "[window]\nodometry_covariance = full\n")).find("[window] odometry_covariance: 'full'"),
+            std::string::npos);
+  EXPECT_NE(error_of(cfg("l5.ini", "[window]\nodometry_huber = -3\n")).find("[window] odometry_huber must be >= 0"),
             std::string::npos);
   EXPECT_NE(error_of(cfg("l3.ini", "[window]\noutput = later\n")).find("[window] output: 'later'"), std::string::npos);
   EXPECT_NE(error_of(cfg("l4.ini", "[window]\nodometry_std_lateral_m = -1\n")).find("[window] odometry_std_lateral_m must be >= 0"),

@@ -98,11 +98,12 @@ TEST(PoseFit, FixedReadsDoNotMoveAndAnUnconstrainedDirectionShowsAsHugeVariance)
   EXPECT_EQ(antenna_in_world(fixed, {5, 5, 1}), fixed.antenna);
 }
 
-TEST(WindowSmoother, NoiselessSegmentsAreRecoveredFromAWrongStart) {
-  // Five anchors 0.2 m apart on a gentle curve; each carries the reads of
-  // its own stretch in its frame.
+// Five anchors 0.2 m apart on a gentle curve, started off by a few
+// centimetres; each carries the noiseless reads of its own stretch in its
+// frame; odometry exact between them (1 cm, ~1.8 deg std).
+WindowProblem curve_window(std::vector<core::Pose2D>& truth) {
   std::mt19937 rng(7);
-  std::vector<core::Pose2D> truth;
+  truth.clear();
   for (int j = 0; j < 5; ++j) truth.push_back({0.2 * j, 0.02 * j * j, 0.05 * j});
   WindowProblem pb;
   pb.poses = truth;
@@ -138,6 +139,12 @@ TEST(WindowSmoother, NoiselessSegmentsAreRecoveredFromAWrongStart) {
     }
   pb.n_pieces = static_cast<std::size_t>(piece);
   pb.piece_weight.assign(pb.n_pieces, 1.0 / (0.1 * 0.1));
+  return pb;
+}
+
+TEST(WindowSmoother, NoiselessSegmentsAreRecoveredFromAWrongStart) {
+  std::vector<core::Pose2D> truth;
+  const WindowProblem pb = curve_window(truth);
   EXPECT_NEAR(window_cost(pb, truth), 0.0, 1e-9);
   const WindowSolution s = smooth_window(pb, 30);
   for (std::size_t j = 0; j < truth.size(); ++j) {
@@ -147,6 +154,39 @@ TEST(WindowSmoother, NoiselessSegmentsAreRecoveredFromAWrongStart) {
   }
   EXPECT_LT(s.rms, 1e-3);
   EXPECT_EQ(s.covariance.rows(), 15);
+}
+
+// One odometry link slips: it says more travel than the wheels made, by 6
+// and by 20 std of its weight (odometry 1 mm, 0.18 deg: as sharp as the
+// phases here, so that it pulls). Quadratic, the window spreads the slip
+// over the poses against the exact phases, in proportion to it; with the
+// Huber link (odometry_huber = 3) the link's pull is bounded: beyond 3 std
+// it costs linearly, and a larger slip moves the poses no further.
+TEST(WindowSmoother, AHuberOdometryLinkBoundsWhatASlipMovesThePoses) {
+  std::vector<core::Pose2D> truth;
+  WindowProblem pb = curve_window(truth);
+  for (auto& w : pb.odometry_information) w *= 100.0;
+  const core::Pose2D exact = pb.odometry[2];
+  const auto worst = [&](double slip, double huber) {
+    pb.odometry[2] = exact;
+    pb.odometry[2].x += slip;
+    pb.odometry_huber = huber;
+    const WindowSolution s = smooth_window(pb, 30);
+    double e = 0;
+    for (std::size_t j = 0; j < truth.size(); ++j) e = std::max(e, std::hypot(s.poses[j].x - truth[j].x, s.poses[j].y - truth[j].y));
+    return e;
+  };
+  const double q6 = worst(0.006, 0.0), q20 = worst(0.020, 0.0), h6 = worst(0.006, 3.0), h20 = worst(0.020, 3.0);
+  EXPECT_GT(q6, 0.001);
+  EXPECT_NEAR(q20 / q6, 20.0 / 6.0, 0.3);  // quadratic: the pull grows with the slip
+  EXPECT_LT(h6, q6);
+  EXPECT_LT(h20, 1.3 * h6);                // Huber: bounded
+  EXPECT_LT(h20, 0.4 * q20);
+  // Beyond k the cost is 2 k m - k^2: continuous with the quadratic at m = k.
+  pb.odometry[2] = exact;
+  pb.odometry[2].x += 0.006;
+  pb.odometry_huber = 3.0;
+  EXPECT_NEAR(window_cost(pb, truth), 2 * 3.0 * 6.0 - 9.0, 1e-6);
 }
 
 // A straight run of N steps of d with heading noise only: the heading

@@ -79,6 +79,9 @@ void WindowOptions::bind(core::IniSection& s) {
            "sideways error from the heading error) | diagonal (x, y, yaw independent random walks)")
       .add("odometry_std_lateral_m", odometry_std_lateral,
            "propagated: sideways slip of the odometry, m per sqrt(m) travelled")
+      .add("odometry_huber", odometry_huber,
+           "joint: > 0, an odometry link beyond this Mahalanobis distance costs linearly (Huber: a slip is an "
+           "outlier); 0: quadratic")
       .add("output", output,
            "the rfid tracker's trajectory: causal (each pose as estimated then) | smoothed (fixed-lag: each pose "
            "once the window no longer moves it)");
@@ -94,6 +97,7 @@ void WindowOptions::validate(const std::string& source) const {
   if (odometry_covariance != "propagated" && odometry_covariance != "diagonal")
     throw Error(source + ": [window] odometry_covariance: '" + odometry_covariance + "' is not propagated or diagonal");
   if (!(odometry_std_lateral >= 0)) throw Error(source + ": [window] odometry_std_lateral_m must be >= 0");
+  if (!(odometry_huber >= 0)) throw Error(source + ": [window] odometry_huber must be >= 0");
   if (output != "causal" && output != "smoothed")
     throw Error(source + ": [window] output: '" + output + "' is not causal or smoothed");
 }
@@ -509,6 +513,7 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
   }
   pb.n_pieces = st.n_pieces;
   pb.piece_weight = piece_weights(piece_reads, st.travel, wo_.multipath_correlation_m, &st.multipath_variance);
+  pb.odometry_huber = wo_.odometry_huber;
   const WindowSolution sol = smooth_window(pb);
   const Eigen::Matrix3d cov = sol.covariance.bottomRightCorner<3, 3>();
   est.rms = sol.rms;

@@ -83,6 +83,12 @@ struct WindowOptions {
   // one, so that two fused-tracker tests comparing the two fail.
   std::string odometry_covariance = "diagonal";
   double odometry_std_lateral = 0.002;  // m per sqrt(m): sideways slip, "propagated" only
+  // "joint": > 0, an odometry link between anchors further than this
+  // (Mahalanobis distance) from the poses costs linearly beyond it (Huber),
+  // so that a wheel slip is not spread over the window. 0: quadratic.
+  // Default 0: 3 helps the RFID-only track on corridor_long only and takes
+  // the fused one there from 1.28 to 1.35 x the RFID-only (docs/BENCHMARKS.md).
+  double odometry_huber = 0.0;
   // The RFID tracker's trajectory: "causal" (each sample's pose as it was
   // estimated then: the last segment estimate carried by the odometry) or
   // "smoothed" (fixed-lag: each sample's pose once the window no longer

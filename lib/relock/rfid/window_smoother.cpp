@@ -12,6 +12,11 @@ Eigen::Vector3d odometry_residual(const core::Pose2D& a, const core::Pose2D& b, 
   return {r.x - z.x, r.y - z.y, core::wrap_to_pi(r.yaw - z.yaw)};
 }
 
+// Huber on a Mahalanobis^2 m2 (k <= 0: quadratic): its cost, and the
+// weight of the term's information in the Gauss-Newton step (IRLS).
+double huber_cost(double m2, double k) { return k <= 0 || m2 <= k * k ? m2 : 2 * k * std::sqrt(m2) - k * k; }
+double huber_weight(double m2, double k) { return k <= 0 || m2 <= k * k ? 1.0 : k / std::sqrt(m2); }
+
 Eigen::Vector3d prior_residual(const core::Pose2D& x, const core::Pose2D& mu) {
   return {x.x - mu.x, x.y - mu.y, core::wrap_to_pi(x.yaw - mu.yaw)};
 }
@@ -39,7 +44,7 @@ double window_cost(const WindowProblem& pb, const std::vector<core::Pose2D>& x) 
   for (std::size_t i = 0; i < e.size(); ++i) f += pb.piece_weight[pb.reads[i].piece] * e[i] * e[i];
   for (std::size_t j = 1; j < x.size(); ++j) {
     const Eigen::Vector3d r = odometry_residual(x[j - 1], x[j], pb.odometry[j]);
-    f += r.dot(pb.odometry_information[j] * r);
+    f += huber_cost(r.dot(pb.odometry_information[j] * r), pb.odometry_huber);
   }
   const Eigen::Vector3d r0 = prior_residual(x[0], pb.prior);
   return f + r0.dot(pb.prior_information * r0);
@@ -107,7 +112,7 @@ WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {
       Eigen::Matrix3d Ja, Jb;
       Ja << -c, -s, -s * dx + c * dy, s, -c, -c * dx - s * dy, 0, 0, -1;
       Jb << c, s, 0, -s, c, 0, 0, 0, 1;
-      const Eigen::Matrix3d& W = pb.odometry_information[j];
+      const Eigen::Matrix3d W = huber_weight(r.dot(pb.odometry_information[j] * r), pb.odometry_huber) * pb.odometry_information[j];
       const int ka = 3 * static_cast<int>(j - 1), kb = 3 * static_cast<int>(j);
       H.block<3, 3>(ka, ka) += Ja.transpose() * W * Ja;
       H.block<3, 3>(kb, kb) += Jb.transpose() * W * Jb;

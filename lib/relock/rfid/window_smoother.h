@@ -24,6 +24,10 @@ struct WindowProblem {
   std::vector<int> segment;             // per read: its anchor's index in poses
   std::size_t n_pieces = 0;
   std::vector<double> piece_weight;     // 1 / (phase variance x reads per independent read)
+  // > 0: an odometry link whose Mahalanobis distance exceeds this costs
+  // linearly beyond it (Huber): a slip is an outlier of the wheel model,
+  // not a random walk to be spread over the window.
+  double odometry_huber = 0.0;
 };
 
 struct WindowSolution {

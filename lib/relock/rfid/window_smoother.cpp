@@ -1,6 +1,7 @@
 #include "relock/rfid/window_smoother.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 namespace relock::rfid {
@@ -10,6 +11,11 @@ Eigen::Vector3d odometry_residual(const core::Pose2D& a, const core::Pose2D& b, 
   const core::Pose2D r = core::relative(b, a);
   return {r.x - z.x, r.y - z.y, core::wrap_to_pi(r.yaw - z.yaw)};
 }
+
+// Huber on a Mahalanobis^2 m2 (k <= 0: quadratic): its cost, and the
+// weight of the term's information in the Gauss-Newton step (IRLS).
+double huber_cost(double m2, double k) { return k <= 0 || m2 <= k * k ? m2 : 2 * k * std::sqrt(m2) - k * k; }
+double huber_weight(double m2, double k) { return k <= 0 || m2 <= k * k ? 1.0 : k / std::sqrt(m2); }
 
 Eigen::Vector3d prior_residual(const core::Pose2D& x, const core::Pose2D& mu) {
   return {x.x - mu.x, x.y - mu.y, core::wrap_to_pi(x.yaw - mu.yaw)};
@@ -38,10 +44,38 @@ double window_cost(const WindowProblem& pb, const std::vector<core::Pose2D>& x) 
   for (std::size_t i = 0; i < e.size(); ++i) f += pb.piece_weight[pb.reads[i].piece] * e[i] * e[i];
   for (std::size_t j = 1; j < x.size(); ++j) {
     const Eigen::Vector3d r = odometry_residual(x[j - 1], x[j], pb.odometry[j]);
-    f += r.dot(pb.odometry_information[j] * r);
+    f += huber_cost(r.dot(pb.odometry_information[j] * r), pb.odometry_huber);
   }
   const Eigen::Vector3d r0 = prior_residual(x[0], pb.prior);
   return f + r0.dot(pb.prior_information * r0);
+}
+
+Eigen::Matrix3d odometry_increment_covariance(const std::vector<core::Pose2D>& path, const std::vector<double>& travel,
+                                              const OdometryNoise& noise) {
+  // First-order propagation of the pose error e = (dx, dy, dyaw) in
+  // path[0]'s frame: e_k = F e_{k-1} + G n_k, n_k the step's own error in
+  // the frame of the pose it starts from.
+  Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
+  if (path.empty()) return P;
+  core::Pose2D prev{0.0, 0.0, 0.0};
+  for (std::size_t k = 1; k < path.size(); ++k) {
+    const core::Pose2D cur = core::relative(path[k], path[0]);
+    const core::Pose2D step = core::relative(cur, prev);
+    const double d = std::max(k < travel.size() ? travel[k] : 0.0, 0.0);
+    // The step is taken along its mid heading (core::integrate_wheels), so
+    // its heading error also turns it sideways by half its length.
+    const double half = 0.5 * std::hypot(step.x, step.y);
+    const double qs = noise.along * noise.along * d, qy = noise.yaw * noise.yaw * d, ql = noise.lateral * noise.lateral * d;
+    Eigen::Matrix3d Q;
+    Q << qs, 0, 0, 0, half * half * qy + ql, half * qy, 0, half * qy, qy;
+    const double c = std::cos(prev.yaw), s = std::sin(prev.yaw);
+    Eigen::Matrix3d F, G;
+    F << 1, 0, -(cur.y - prev.y), 0, 1, cur.x - prev.x, 0, 0, 1;
+    G << c, -s, 0, s, c, 0, 0, 0, 1;
+    P = F * P * F.transpose() + G * Q * G.transpose();
+    prev = cur;
+  }
+  return P;
 }
 
 WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {
@@ -78,7 +112,7 @@ WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {
       Eigen::Matrix3d Ja, Jb;
       Ja << -c, -s, -s * dx + c * dy, s, -c, -c * dx - s * dy, 0, 0, -1;
       Jb << c, s, 0, -s, c, 0, 0, 0, 1;
-      const Eigen::Matrix3d& W = pb.odometry_information[j];
+      const Eigen::Matrix3d W = huber_weight(r.dot(pb.odometry_information[j] * r), pb.odometry_huber) * pb.odometry_information[j];
       const int ka = 3 * static_cast<int>(j - 1), kb = 3 * static_cast<int>(j);
       H.block<3, 3>(ka, ka) += Ja.transpose() * W * Ja;
       H.block<3, 3>(kb, kb) += Jb.transpose() * W * Jb;

@@ -79,6 +79,21 @@ double travel_at(const core::Trajectory& truth, double t) {
   return s;
 }
 
+// The first time the true path has been travelled `s` metres (NAN: never).
+double time_at_travel(const core::Trajectory& truth, double s) {
+  for (const auto& p : truth.poses())
+    if (travel_at(truth, p.t) >= s) return p.t;
+  return NAN;
+}
+
+// A track's position error at time t (NAN where either has no pose).
+double error_at(const core::Trajectory& track, const core::Trajectory& truth, double t) {
+  if (!std::isfinite(t)) return NAN;
+  const auto e = track.interpolate(t);
+  const auto g = truth.interpolate(t);
+  return e && g ? std::hypot(e->x - g->x, e->y - g->y) : NAN;
+}
+
 // The error's structure in the robot's frame (--structure): along-track,
 // cross-track and heading, their mean (bias) and spread, once 1 m has been
 // travelled; for the causal trajectory by phase within the segment (time
@@ -161,6 +176,7 @@ int run(int argc, char** argv) {
   std::printf("%5s %9s %9s %9s %9s %9s %8s %8s %9s %7s %7s\n", "seed", "odo_m", "rfid_m", "rfid_yaw", "err_at_1m", "fix_at_m",
               "accept", "reject", "seg_ms", "glob_s", "x_rt");
   std::vector<double> odo_err, rfid_err, rfid_yaw, rfid_yaw1, fix_err, seg_ms, glob_s, rt, lidar_err, fused_err;
+  unsigned lidar_right_2m = 0, fused_right_2m = 0;
   std::vector<double> isar_err, isar_ate, isar_yaw, isar_rt, tags_isar, tags_truth, tags_odo, isar_lr, isar_hr;
   // ATE RMSE over the whole run, and the time to be back within 0.3 m after each kidnap ([path] kidnap).
   std::vector<double> odo_rmse, rfid_rmse, lidar_rmse, fused_rmse, rfid_back, lidar_back, fused_back;
@@ -244,6 +260,11 @@ int run(int argc, char** argv) {
       lidar_rmse.push_back(rmse(el));
       fused_rmse.push_back(rmse(ef));
       std::printf("        ATE RMSE: odometry %.4f lidar %.4f rfid %.4f fused %.4f\n", rmse(eo), rmse(el), rmse(er), rmse(ef));
+      // Issue 9's test of an unknown start: right (< 0.3 m) once 2 m have been travelled.
+      const double t2 = time_at_travel(truth, 2.0);
+      const double l2 = error_at(lidar->trajectory(), truth, t2), f2 = error_at(fused->trajectory(), truth, t2);
+      std::printf("        error at 2 m of travel: lidar %.3f fused %.3f\n", l2, f2);
+      lidar_right_2m += l2 < 0.3, fused_right_2m += f2 < 0.3;
     }
     odo_rmse.push_back(rmse(eo));
     rfid_rmse.push_back(rmse(er));
@@ -323,17 +344,9 @@ int run(int argc, char** argv) {
         fat = travel_at(truth, est.t);
         break;
       }
-    double t1 = NAN;
-    for (const auto& p : truth.poses())
-      if (travel_at(truth, p.t) >= 1.0) {
-        t1 = p.t;
-        break;
-      }
     if (std::isfinite(fat) && !rfid.trajectory().empty()) {
-      const auto ep = rfid.trajectory().interpolate(t1);
-      const auto tp = truth.interpolate(t1);
-      if (ep && tp) {
-        fe = std::hypot(ep->x - tp->x, ep->y - tp->y);
+      fe = error_at(rfid.trajectory(), truth, time_at_travel(truth, 1.0));
+      if (std::isfinite(fe)) {
         ++fixes;
         if (fe < 0.3) ++fixes_ok; else ++wrong;
       }
@@ -376,6 +389,8 @@ int run(int argc, char** argv) {
                 mean(rfid_err), mean(fused_err), mean(fused_err) / mean(lidar_err), mean(fused_err) / mean(rfid_err));
     std::printf("mean ATE RMSE: odometry %.4f  lidar %.4f  rfid %.4f  fused %.4f\n", mean(odo_rmse), mean(lidar_rmse),
                 mean(rfid_rmse), mean(fused_rmse));
+    std::printf("error < 0.3 m at 2 m of travel: lidar %u of %u seeds, fused %u of %u\n", lidar_right_2m, seeds,
+                fused_right_2m, seeds);
   }
   // Times to recover: the mean over the seeds that did, and how many did within 5 s.
   const auto recovery = [&](const char* name, const std::vector<double>& v) {

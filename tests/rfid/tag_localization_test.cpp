@@ -209,6 +209,24 @@ TEST(Holographic, RefineClimbsToThePeakOfItsBasinBeyondOneStep) {
   }
 }
 
+TEST(Holographic, TheSameCellOnOneThreadOrMany) {
+  // The grid's rows are shared out over [threads]; the best cell, and the
+  // first of equal ones, must not depend on how many there are.
+  std::mt19937_64 rng(18);
+  const Eigen::Vector3d tag(1.2, 0.9, 0.8);
+  const TagReads r = compress_reads(multipath_reads(line(0.0, 2.5, 0.0, 0.005), 0.8, M_PI / 2, tag, tag.y() + 0.6,
+                                                    0.3, 0.1, rng, 7));
+  HolographicOptions ho;
+  ho.threads = 1;
+  const TagEstimate one = Holographic(ho).locate(r, 0.8);
+  ASSERT_NE(one.status, TagStatus::kNotLocated) << one.reason;
+  for (unsigned threads : {2u, 3u, 8u}) {
+    ho.threads = threads;
+    const TagEstimate many = Holographic(ho).locate(r, 0.8);
+    EXPECT_EQ(many.position, one.position) << threads << " threads";
+  }
+}
+
 TEST(PhaseReLock, NeverReturnsAnEstimateOutsideTheReadRange) {
   // Short one-sided apertures of far tags: the phase is nearly linear along
   // the path and an unbounded fit runs along it. Every estimate must be

@@ -467,6 +467,10 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
   std::vector<const tracking::Tracker*> tracked;
   for (const auto& tr : trackers.all)
     if (tr->trajectory().size() >= 2) tracked.push_back(tr.get());
+  // The trajectories share the [run] threads; a holographic search inside
+  // each gets its share rather than every core again.
+  to.holographic.threads = static_cast<unsigned>(
+      std::max<std::size_t>(1, core::resolve_threads(o.execution.threads) / std::max<std::size_t>(1, tracked.size())));
   // The trajectories' tags are independent of each other: localized on
   // every core, then written in the trackers' order (the same files and
   // figures whatever the number of cores).

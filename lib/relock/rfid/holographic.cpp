@@ -4,10 +4,9 @@
 #include <array>
 #include <cmath>
 #include <complex>
-#include <mutex>
 #include <Eigen/Dense>
-#include <opencv2/core/utility.hpp>
 
+#include "relock/core/concurrency.h"
 #include "relock/rfid/phase_model.h"
 
 namespace relock::rfid {
@@ -163,25 +162,31 @@ struct Best {
   double score = -1.0, x = 0, y = 0;
 };
 
-Best search(const Prepared& p, double z, double x0, double y0, double x1, double y1, double step) {
+Best search(const Prepared& p, double z, double x0, double y0, double x1, double y1, double step, unsigned threads) {
   const int nx = std::max(1, static_cast<int>(std::floor((x1 - x0) / step)) + 1);
   const int ny = std::max(1, static_cast<int>(std::floor((y1 - y0) / step)) + 1);
-  Best best;
-  std::mutex m;
-  cv::parallel_for_(cv::Range(0, ny), [&](const cv::Range& rows) {
+  // Blocks of rows, a few per thread, so that uneven rows still share out.
+  const unsigned workers = core::resolve_threads(threads);
+  const int block = std::max(1, ny / static_cast<int>(4 * workers));
+  const std::size_t blocks = static_cast<std::size_t>((ny + block - 1) / block);
+  std::vector<Best> best_of(blocks);
+  core::run_tasks(blocks, workers, [&](std::size_t b) {
     Best local;
     std::vector<double> re, im;
-    for (int j = rows.start; j < rows.end; ++j)
+    const int j1 = std::min(ny, static_cast<int>(b + 1) * block);
+    for (int j = static_cast<int>(b) * block; j < j1; ++j)
       for (int i = 0; i < nx; ++i) {
         const double x = x0 + i * step, y = y0 + j * step;
         const double s = score_at(p, x, y, z, re, im);
         if (s > local.score) local = {s, x, y};
       }
-    std::lock_guard<std::mutex> lock(m);
-    // Ties go to the lower row, then column, whatever the thread order.
-    if (local.score > best.score || (local.score == best.score && (local.y < best.y || (local.y == best.y && local.x < best.x))))
-      best = local;
+    best_of[b] = local;
   });
+  // Blocks in row order, each one's best the first of its highest score, so
+  // ties go to the lower row, then column, whatever the threads.
+  Best best;
+  for (const auto& b : best_of)
+    if (b.score > best.score) best = b;
   return best;
 }
 
@@ -252,10 +257,11 @@ TagEstimate Holographic::locate(const TagReads& reads, double height, const Sear
   const Prepared p = prepare(reads);
   Best b;
   if (o_.refine) {
-    const Best c = search(p, height, r.x0, r.y0, r.x1, r.y1, o_.coarse);
-    b = search(p, height, c.x - 2 * o_.coarse, c.y - 2 * o_.coarse, c.x + 2 * o_.coarse, c.y + 2 * o_.coarse, o_.spacing);
+    const Best c = search(p, height, r.x0, r.y0, r.x1, r.y1, o_.coarse, o_.threads);
+    b = search(p, height, c.x - 2 * o_.coarse, c.y - 2 * o_.coarse, c.x + 2 * o_.coarse, c.y + 2 * o_.coarse,
+               o_.spacing, o_.threads);
   } else {
-    b = search(p, height, r.x0, r.y0, r.x1, r.y1, o_.spacing);
+    b = search(p, height, r.x0, r.y0, r.x1, r.y1, o_.spacing, o_.threads);
   }
   est.position = {b.x, b.y, height};
   est.cost = -b.score;

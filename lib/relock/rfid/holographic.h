@@ -17,6 +17,7 @@ struct HolographicOptions {
   double range = 2.0;       // default region: this far from the antenna positions along their beams
   std::size_t min_reads = 20;
   double min_aperture = 0.05;  // m; antenna positions spanning less: not located
+  unsigned threads = 0;        // the grid's rows on this many threads (0: every core)
 };
 
 /// The region a tag can be in: the antenna positions that read it, extended
@@ -27,7 +28,7 @@ SearchRegion default_region(const TagReads& reads, double range);
 /// sum_links |sum_i exp(j (theta_i - 4 pi / lambda_i |a_i - x|))|, each
 /// link (antenna port, channel) with its own phase reference, as the
 /// multi-antenna variant does. Each read (or compressed sample) counts with
-/// its weight. Cells in parallel.
+/// its weight. The rows of cells on `threads` threads.
 class Holographic {
  public:
   explicit Holographic(HolographicOptions options = {}) : o_(options) {}

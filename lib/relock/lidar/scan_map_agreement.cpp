@@ -1,5 +1,7 @@
 #include "relock/lidar/scan_map_agreement.h"
 
+#include "relock/lidar/distance_transform.h"
+
 #include <mrpt/maps/COccupancyGridMap2D.h>
 #include <mrpt/obs/CObservation2DRangeScan.h>
 
@@ -26,7 +28,6 @@ ScanMapAgreement::ScanMapAgreement(const mrpt::maps::COccupancyGridMap2D& grid, 
   nx_ = nx, ny_ = ny;
   cell_class_.assign(static_cast<std::size_t>(nx) * ny, 0);
   near_occupied_.assign(cell_class_.size(), 0);
-  const int reach = static_cast<int>(std::ceil(tolerance / grid.getResolution()));
   for (int cy = 0; cy < ny; ++cy)
     for (int cx = 0; cx < nx; ++cx) {
       const float p = grid.getCell(cx, cy);
@@ -35,16 +36,14 @@ ScanMapAgreement::ScanMapAgreement(const mrpt::maps::COccupancyGridMap2D& grid, 
   // Cells within `tolerance` of an occupied one (centre to centre): a ray
   // ending there ends on the mapped obstacle, as the likelihood field sees it.
   const double reach_sq = (tolerance / grid.getResolution()) * (tolerance / grid.getResolution());
-  for (int cy = 0; cy < ny; ++cy)
-    for (int cx = 0; cx < nx; ++cx) {
-      if (cell_class_[index(cx, cy)] != kOccupied) continue;
-      for (int dy = -reach; dy <= reach; ++dy)
-        for (int dx = -reach; dx <= reach; ++dx) {
-          const int x = cx + dx, y = cy + dy;
-          if (x < 0 || y < 0 || x >= nx || y >= ny || dx * dx + dy * dy > reach_sq) continue;
-          near_occupied_[index(x, y)] = 1;
-        }
-    }
+  squared_distance_transform(
+      nx, ny,
+      [&](int y, std::uint8_t* marks) {
+        for (int x = 0; x < nx; ++x) marks[x] = cell_class_[index(x, y)] == kOccupied;
+      },
+      [&](int y, const float* d_sq) {
+        for (int x = 0; x < nx; ++x) near_occupied_[index(x, y)] = d_sq[x] <= reach_sq;
+      });
 }
 
 void ScanMapAgreement::add(const mrpt::obs::CObservation2DRangeScan& scan, const core::Pose2D& pose) {

@@ -719,9 +719,11 @@ void draw_tag_figures(const TagsStage& stage, const Recording& rec, const core::
       if (k == 0) {
         std::optional<Eigen::Vector3d> truth;
         if (r.tag.has_xy()) truth = Eigen::Vector3d(*r.tag.x, *r.tag.y, r.estimate.position.z());
+        rfid::HolographicOptions holographic;
+        holographic.threads = threads;
         report::write_holographic_map((dir / "images" / ("holographic_" + r.tag.epc + ".png")).string(),
                                       "holographic score of " + title.str(), it->second, r.estimate.position, truth,
-                                      rfid::HolographicOptions{}, threads);
+                                      holographic);
       }
     } catch (const Error& e) {
       warn(std::string("tag figures: ") + e.what());
@@ -740,14 +742,12 @@ std::optional<double> per_segment_fit_ms(const Trackers& trackers) {
   return eval::percentile(ms, 0.5);
 }
 
-}  // namespace
-
 // The map-based tracks against the poses the reference tags alone fix (the
 // RFID tracker's accepted segments): no ground truth needed, so a map in
 // another frame than the tag survey is told on real recordings too.
 Json agreement_json(const Trackers& trackers, double disagree_m, const std::function<void(const std::string&)>& warn) {
-  Json out = Json::object();
   if (!trackers.rfid) return nullptr;
+  Json out = Json::object();
   core::Trajectory reference;
   for (const auto& e : trackers.rfid->estimates())
     if (e.accepted && (reference.empty() || e.t > reference.end_time())) reference.push_back({e.t, e.pose});
@@ -782,6 +782,8 @@ Json agreement_json(const Trackers& trackers, double disagree_m, const std::func
   }
   return out;
 }
+
+}  // namespace
 
 void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb) {
   const auto t_start = Clock::now();

@@ -66,7 +66,7 @@ void write_phase_curves(const std::string& path, const std::string& title, const
 
 void write_holographic_map(const std::string& path, const std::string& title, const rfid::TagReads& reads,
                            const Eigen::Vector3d& estimate, const std::optional<Eigen::Vector3d>& truth,
-                           const rfid::HolographicOptions& options, unsigned threads) {
+                           const rfid::HolographicOptions& options) {
   if (reads.samples.empty()) throw Error(path + ": no reads to map");
   // The square around the estimate, the truth and the antenna's closest
   // approach: the lobes in between show how the aperture pins the tag.
@@ -89,7 +89,7 @@ void write_holographic_map(const std::string& path, const std::string& title, co
   const rfid::Holographic holo(options);
   // Rows at once: each score is a pass over all the tag's reads (10^4 of
   // them made this the report's longest figure).
-  core::run_tasks(static_cast<std::size_t>(g.ny), threads, [&](std::size_t row) {
+  core::run_tasks(static_cast<std::size_t>(g.ny), options.threads, [&](std::size_t row) {
     const int iy = static_cast<int>(row);
     for (int ix = 0; ix < g.nx; ++ix)
       g.values[static_cast<std::size_t>(iy) * g.nx + ix] = holo.score(

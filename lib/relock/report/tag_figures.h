@@ -20,9 +20,9 @@ void write_phase_curves(const std::string& path, const std::string& title, const
 /// The holographic score of one tag over a square around `centre`, at the
 /// estimate's height, with the antenna path of its best-read port, the
 /// estimate and (when known) the true position on it. Its 100 x 100 scores
-/// are computed on `threads` threads (0: every core): the same picture.
+/// are computed on `options.threads` threads (0: every core): the same picture.
 void write_holographic_map(const std::string& path, const std::string& title, const rfid::TagReads& reads,
                            const Eigen::Vector3d& estimate, const std::optional<Eigen::Vector3d>& truth,
-                           const rfid::HolographicOptions& options, unsigned threads = 1);
+                           const rfid::HolographicOptions& options);
 
 }  // namespace relock::report

@@ -260,7 +260,7 @@ struct ParticleFilterTracker::Impl {
     if (!initialized && rfid && !start) return;  // fused, global start: the RFID fix seeds the particles
     if (!initialized) initialize(*scan);
     last_scan = scan;
-    const core::Pose2D moved = relative(*odo_now, odo_at_update ? *odo_at_update : *odo_now);
+    const core::Pose2D moved = odometry_increment();
     step(scan.get());
     odo_at_update = odo_now;
     odo_at_update_t = odo_now_t;
@@ -326,17 +326,9 @@ struct ParticleFilterTracker::Impl {
   // fit) nothing is known of the geometry, and nothing is moved.
   void follow_blind_axis(const std::optional<core::PoseMeasurement>& m, double ds) {
     const auto& f = fusion.fusion;
-    if (!m) {
-      blind_axis.reset();
-      blind_std = 0;
-      return;
-    }
+    if (!m) return forget_blind_axis();
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(m->covariance.topLeftCorner<2, 2>());
-    if (!(std::sqrt(std::max(0.0, eig.eigenvalues()(1))) > f.degenerate_std)) {
-      blind_axis.reset();
-      blind_std = 0;
-      return;
-    }
+    if (!(std::sqrt(std::max(0.0, eig.eigenvalues()(1))) > f.degenerate_std)) return forget_blind_axis();
     Eigen::Vector2d u = eig.eigenvectors().col(1).normalized();
     if (blind_axis && blind_axis->dot(u) < 0) u = -u;
     if (!blind_axis) blind_std = 0;  // the cloud's own spread holds what the lidar gave until now
@@ -368,6 +360,15 @@ struct ParticleFilterTracker::Impl {
     blind_std = std::sqrt(std::max(0.0, (1 - k) * p - cloud));
     ++fc.moved_along_blind_axis;
     return true;
+  }
+
+  // The odometry's motion since the last update, in the robot's frame then.
+  core::Pose2D odometry_increment() const { return relative(*odo_now, odo_at_update ? *odo_at_update : *odo_now); }
+
+  // Nothing known of the lidar's blind direction (no scan, or no ICP pose).
+  void forget_blind_axis() {
+    blind_axis.reset();
+    blind_std = 0;
   }
 
   // The scan's fit (geometric mean of the likelihood field per ray used) at a pose.
@@ -448,7 +449,7 @@ struct ParticleFilterTracker::Impl {
   // a direction the scan does not see (an aisle's axis) their mean walks
   // off far faster than the odometry drifts.
   std::function<core::Pose2D()> motion_sampler() {
-    const core::Pose2D inc = relative(*odo_now, odo_at_update ? *odo_at_update : *odo_now);
+    const core::Pose2D inc = odometry_increment();
     const double elapsed = odo_at_update ? std::max(0.0, odo_now_t - odo_at_update_t) : 0.0;
     const double time_var_xy = o.motion_time_std_xy * o.motion_time_std_xy * elapsed;
     const double time_var_yaw = o.motion_time_std_yaw * o.motion_time_std_yaw * elapsed;
@@ -568,8 +569,7 @@ struct ParticleFilterTracker::Impl {
   // No scan for a while and an RFID pose waiting: predict alone, then weigh.
   void predict_and_apply(double t) {
     // No scan: the lidar sees no direction, and the RFID poses weigh as usual.
-    blind_axis.reset();
-    blind_std = 0;
+    forget_blind_axis();
     last_scan.reset();
     step(nullptr);
     odo_at_update = odo_now;

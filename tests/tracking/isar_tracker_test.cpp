@@ -110,6 +110,7 @@ TEST(IsarOptions, BadValuesAreRefusedNamingTheKey) {
   refused([](auto& o) { o.prior = "gps"; }, "prior");
   refused([](auto& o) { o.reference = "last"; }, "reference");
   refused([](auto& o) { o.step_m = 0; }, "step_m");
+  refused([](auto& o) { o.passes = 0; }, "passes");
   EXPECT_NO_THROW(rfid::IsarOptions{}.validate("run.ini"));
 }
 
@@ -146,6 +147,40 @@ TEST(IsarTracker, NoiselessStraightPassIsTrackedWithinTheMoveGrid) {
   EXPECT_LT(max_error(t->trajectory(), r.truth), std::hypot(dl, across) + dl);
   EXPECT_LT(e->ate_mean, dl / 2);
   EXPECT_GT(max_error(dead_reckoning(r).trajectory(), r.truth), 0.19);  // what the ISAR corrected
+
+  // Later passes replay the run with every link's reference fixed from the
+  // first pass's trajectory: a trajectory within the grid of the truth
+  // gives references that keep the replay within the same bound.
+  rfid::IsarOptions o3 = o;
+  o3.passes = 2;
+  const auto t3 = track(r, true, o3);
+  const auto& chosen3 = t3->isar().candidates()[t3->isar().chosen()];
+  const double dl3 = 2 * chosen3.length_range / (o.length_cells - 1);
+  const double across3 = o.step_m * 2 * chosen3.heading_range / (o.heading_cells - 1);
+  const auto e3 = eval::trajectory_errors(t3->trajectory(), r.truth);
+  ASSERT_TRUE(e3);
+  EXPECT_DOUBLE_EQ(e3->coverage, 1.0);
+  EXPECT_EQ(chosen3.steps.steps, chosen.steps.steps);
+  EXPECT_LT(max_error(t3->trajectory(), r.truth), std::hypot(dl3, across3) + dl3);
+  EXPECT_LT(e3->ate_mean, dl3 / 2);
+}
+
+// Exact phases and exact odometry: every step's centre move is the true one
+// and scores highest, so the first pass is exact, the references a replay
+// takes from it are the true ones, and the replays are exact too: any other
+// move of the grid is a cell (2 L / 10 >= 2 mm) off.
+TEST(IsarTracker, ReplaysOfAnExactTrackStayExact) {
+  const Recording r = simulate("corridor_bench.ini",
+                               {"rfid.sigma_phase=0", "rfid.rho=0", "rfid.shadowing_db=0", "odometry.sigma_left=0",
+                                "odometry.sigma_right=0", "path.length=2", "tags.reference_every=1"},
+                               "isar_replay_exact");
+  rfid::IsarOptions o;
+  o.passes = 2;
+  const auto t = track(r, true, o);
+  const auto& chosen = t->isar().candidates()[t->isar().chosen()];
+  const double cell = 2 * chosen.length_range / (o.length_cells - 1);
+  EXPECT_GT(chosen.steps.matched, 0u);
+  EXPECT_LT(max_error(t->trajectory(), r.truth), cell / 2);
 }
 
 // The bundled corridor_bench (sigma_phase 0.1 rad, rho 0.3, odometry 2 mm

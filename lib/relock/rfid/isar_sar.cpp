@@ -42,6 +42,9 @@ void IsarOptions::bind(core::IniSection& s) {
       .add("sar_min_reads", sar_min_reads, "reads of a reference tag for its SAR position")
       .add("heading_baseline_m", heading_baseline_m,
            "odometry prior: the robot's heading from the estimated track's chord over this much travel")
+      .add("passes", passes,
+           "passes of the ISAR-SAR loop: each later one replays the recording with every link's phase reference fixed "
+           "from all its reads on the previous pass's chosen trajectory")
       .add("max_read_delay_s", max_read_delay_s,
            "a step is solved once the odometry is this far past its end, so that late-reported reads fall in it");
 }
@@ -75,6 +78,7 @@ void IsarOptions::validate(const std::string& source) const {
     throw Error(source + ": [isar] reference: '" + reference + "' is not running or first");
   if (min_reads < 1) throw Error(source + ": [isar] min_reads must be >= 1");
   if (!(min_match >= -1 && min_match < 1)) throw Error(source + ": [isar] min_match must be in [-1, 1)");
+  if (passes < 1) throw Error(source + ": [isar] passes must be >= 1");
   if (sar_min_reads < 1) throw Error(source + ": [isar] sar_min_reads must be >= 1");
   if (!(max_read_delay_s >= 0)) throw Error(source + ": [isar] max_read_delay_s must be >= 0");
 }
@@ -83,7 +87,7 @@ std::vector<double> IsarOptions::length_ranges() const { return parse_list(lengt
 std::vector<double> IsarOptions::heading_ranges() const { return parse_list(heading_ranges_deg, M_PI / 180); }
 
 IsarSar::IsarSar(const core::TagMap& tags, core::AntennaMounts mounts, IsarOptions options, OdometryNoise noise)
-    : refs_(tags), mounts_(std::move(mounts)), o_(std::move(options)), noise_(noise) {
+    : refs_(tags), mounts_(std::move(mounts)), o_(std::move(options)), noise_(noise), tags_(tags) {
   length_ranges_ = o_.length_ranges();
   heading_ranges_ = o_.heading_ranges();
   for (double l : length_ranges_)
@@ -169,7 +173,10 @@ void IsarSar::close_step(std::size_t end) {
     auto it = link_index_.find(key);
     if (it == link_index_.end()) {
       it = link_index_.emplace(key, static_cast<int>(link_index_.size())).first;
-      for (auto& tr : tracks_) tr.reference.emplace_back(0.0, 0.0);
+      const auto fixed = fixed_references_.find(key);
+      const bool is_fixed = fixed != fixed_references_.end() && std::abs(fixed->second) > 0;
+      for (auto& tr : tracks_) tr.reference.push_back(is_fixed ? fixed->second : std::complex<double>(0.0, 0.0));
+      link_fixed_.push_back(is_fixed);
     }
     reads.push_back({it->second, refs_.index(r.epc), antenna, 4.0 * M_PI / wavelength(r.freq), r.phase, r.t});
     ++reads_count_.used;
@@ -294,6 +301,7 @@ void IsarSar::solve_step(std::size_t k, const std::vector<StepRead>& reads, cons
   // The links' phase references from the reads as now placed.
   const bool running = o_.reference == "running";
   for (std::size_t i = 0; i < reads.size(); ++i) {
+    if (link_fixed_[reads[i].link]) continue;
     auto& ref = track.reference[reads[i].link];
     if (running || std::abs(ref) == 0) ref += std::polar(1.0, residual(best, i));
   }
@@ -364,6 +372,38 @@ void IsarSar::finish() {
     if (c.sar_error_m < best) best = c.sar_error_m, chosen_ = k;
   }
   candidates_[chosen_].chosen = true;
+  for (unsigned pass = 1; pass < o_.passes; ++pass) replay(references_on(trajectories_[chosen_]));
+}
+
+std::map<IsarSar::LinkKey, std::complex<double>> IsarSar::references_on(const core::Trajectory& trajectory) const {
+  std::map<LinkKey, std::complex<double>> out;
+  for (const auto& r : sar_reads_) {
+    const int tag = refs_.index(r.epc);
+    const core::AntennaMount* m = core::find_antenna(mounts_, r.antenna);
+    const auto q = trajectory.interpolate(r.t);
+    if (tag < 0 || !m || !q) continue;
+    const double ax = q->x + std::cos(q->yaw) * m->x - std::sin(q->yaw) * m->y;
+    const double ay = q->y + std::sin(q->yaw) * m->x + std::cos(q->yaw) * m->y;
+    const Eigen::Vector3d& p = refs_.position(static_cast<std::size_t>(tag));
+    const double d = std::sqrt((ax - p.x()) * (ax - p.x()) + (ay - p.y()) * (ay - p.y()) + (m->z - p.z()) * (m->z - p.z()));
+    const int antenna = static_cast<int>(m - mounts_.data());
+    out[{tag, antenna, r.freq}] += std::polar(1.0, r.phase - 4.0 * M_PI / wavelength(r.freq) * d);
+  }
+  return out;
+}
+
+void IsarSar::replay(const std::map<LinkKey, std::complex<double>>& references) {
+  IsarOptions o = o_;
+  o.passes = 1;
+  IsarSar again(tags_, mounts_, o, noise_);
+  again.fixed_references_ = references;
+  again.add_reads(sar_reads_);
+  again.start(history_.front().t, history_.front().odometry, trajectories_[chosen_].poses().front().pose);
+  for (std::size_t i = 1; i < history_.size(); ++i) again.add_odometry(history_[i].t, history_[i].odometry);
+  again.finish();
+  trajectories_ = std::move(again.trajectories_);
+  candidates_ = std::move(again.candidates_);
+  chosen_ = again.chosen_;
 }
 
 }  // namespace relock::rfid

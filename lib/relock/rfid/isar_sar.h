@@ -47,6 +47,11 @@ struct IsarOptions {
   double sar_spacing_m = 0.01; // the SAR grid (a coarse pass at 3x first)
   unsigned sar_min_reads = 20; // reads of a reference tag for its SAR position
   double heading_baseline_m = 0.5; // odometry prior: the heading from the track's chord over this travel
+  // Passes of the ISAR-SAR loop (relock): each later pass replays the
+  // recording with every link's phase reference fixed to the circular mean
+  // of all its reads placed on the previous pass's chosen trajectory, so
+  // that the steps match absolute ranges instead of the causal history's.
+  unsigned passes = 1;
   double max_read_delay_s = 0.5; // a step is solved once the odometry is this far past its end (reads come late)
 
   void bind(core::IniSection& s);
@@ -139,6 +144,11 @@ class IsarSar {
     std::vector<std::complex<double>> reference;  // per link: sum of exp(j(phi - k d)); 0: none yet
     double last_speed = -1.0, last_heading = 0.0;  // the previous move (constant_velocity)
   };
+  using LinkKey = std::tuple<int, int, double>;  // reference tag, antenna, frequency
+  /// Every link's phase reference from all its reads placed on `trajectory`.
+  std::map<LinkKey, std::complex<double>> references_on(const core::Trajectory& trajectory) const;
+  /// Replays the recording with the links' references fixed (a later pass).
+  void replay(const std::map<LinkKey, std::complex<double>>& references);
   void find_step_end();
   void correct_heading(std::size_t track);
   void close_step(std::size_t end);
@@ -159,7 +169,10 @@ class IsarSar {
   double start_t_ = 0.0;
   std::vector<core::RfidRead> pending_;
   std::vector<Sample> history_;  // every sample since the start: trajectories_[k].poses()[i] is at history_[i]
-  std::map<std::tuple<int, int, double>, int> link_index_;
+  core::TagMap tags_;
+  std::map<LinkKey, int> link_index_;
+  std::map<LinkKey, std::complex<double>> fixed_references_;  // a later pass's references
+  std::vector<char> link_fixed_;                              // per link: its reference is fixed
   std::vector<core::RfidRead> sar_reads_;  // every placed reference read, for the loop's SAR
 
   std::vector<Track> tracks_;

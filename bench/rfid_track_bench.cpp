@@ -14,7 +14,9 @@
 // --structure prints the RFID track's error in the robot's frame (along-track,
 // cross-track, heading: mean and spread after 1 m), by phase within the
 // segment, for the accepted segment estimates, and what their covariance
-// claims.
+// claims; with --isar also where the targets' error comes from (its depth
+// and along-path parts, and targets from hybrids of the ISAR and the true
+// trajectory).
 // --trace prints every RFID estimate (time, outcome, error, reason). A
 // scenario with [path] kidnap adds each tracker's time to be back within
 // 0.3 m for good.
@@ -230,6 +232,69 @@ int run(int argc, char** argv) {
         return std::make_pair(mean(err), err.size());
       };
       const auto [ti, ni] = tag_error(isar->trajectory());
+      if (structure) {
+        // Where the targets' error comes from (--structure): the part a rigid
+        // shift of each tag's read stretch explains (the trajectory's mean
+        // antenna-position error over the tag's reads), the error towards
+        // the path's closest approach (depth: from the phase curve's
+        // curvature) and along it; and the targets from hybrids of the ISAR
+        // and the true trajectory: its positions with the true heading and
+        // the reverse, its along-track error alone and its cross-track alone.
+        std::vector<double> tag_e, offset_e, depth_e, across_e;
+        for (const auto& res : rfid::locate_tags(reads, isar->trajectory(), mounts, tags, rfid::TagLocalizationOptions{})) {
+          if (res.tag.role != core::TagRole::kTarget || res.estimate.status == rfid::TagStatus::kNotLocated || !res.tag.has_xy())
+            continue;
+          double ox = 0, oy = 0;
+          std::size_t n = 0;
+          for (const auto& rd : reads) {
+            if (rd.epc != res.tag.epc) continue;
+            const auto* m = core::find_antenna(mounts, rd.antenna);
+            const auto pe = isar->trajectory().interpolate(rd.t);
+            const auto pt = truth.interpolate(rd.t);
+            if (!m || !pe || !pt) continue;
+            const auto at = [&](const core::Pose2D& q) {
+              return std::make_pair(q.x + std::cos(q.yaw) * m->x - std::sin(q.yaw) * m->y,
+                                    q.y + std::sin(q.yaw) * m->x + std::cos(q.yaw) * m->y);
+            };
+            const auto [ex, ey] = at(*pe);
+            const auto [tx, ty] = at(*pt);
+            ox += ex - tx, oy += ey - ty, ++n;
+          }
+          if (!n) continue;
+          ox /= n, oy /= n;
+          const double dx = res.estimate.position.x() - *res.tag.x, dy = res.estimate.position.y() - *res.tag.y;
+          double closest = INFINITY, nx = 0, ny = 0;  // unit vector from the tag to the true path's closest point
+          for (const auto& q : truth.poses())
+            if (const double d = std::hypot(q.pose.x - *res.tag.x, q.pose.y - *res.tag.y); d < closest && d > 0)
+              closest = d, nx = (q.pose.x - *res.tag.x) / d, ny = (q.pose.y - *res.tag.y) / d;
+          tag_e.push_back(std::hypot(dx, dy));
+          offset_e.push_back(std::hypot(ox, oy));
+          depth_e.push_back(dx * nx + dy * ny);
+          across_e.push_back(-dx * ny + dy * nx);
+        }
+        const auto rms = [](const std::vector<double>& v) {
+          double q = 0;
+          for (double x : v) q += x * x;
+          return v.empty() ? NAN : std::sqrt(q / v.size());
+        };
+        std::printf("        isar targets (%zu): mean error %.4f m; the trajectory's mean antenna offset at their reads %.4f m; "
+                    "RMS depth %.4f m, along the path %.4f m\n",
+                    tag_e.size(), mean(tag_e), mean(offset_e), rms(depth_e), rms(across_e));
+        core::Trajectory xy_only, yaw_only, along_only, cross_only;
+        for (const auto& q : isar->trajectory().poses())
+          if (const auto pt = truth.interpolate(q.t)) {
+            const double dx = q.pose.x - pt->x, dy = q.pose.y - pt->y, c = std::cos(pt->yaw), sn = std::sin(pt->yaw);
+            const double al = c * dx + sn * dy, cr = -sn * dx + c * dy;
+            xy_only.push_back({q.t, {q.pose.x, q.pose.y, pt->yaw}});
+            yaw_only.push_back({q.t, {pt->x, pt->y, q.pose.yaw}});
+            along_only.push_back({q.t, {pt->x + c * al, pt->y + sn * al, pt->yaw}});
+            cross_only.push_back({q.t, {pt->x - sn * cr, pt->y + c * cr, pt->yaw}});
+          }
+        std::printf("        targets from isar positions + true heading %.4f m, true positions + isar heading %.4f m, "
+                    "isar along-track error alone %.4f m, cross-track alone %.4f m; from the rfid track %.4f m\n",
+                    tag_error(xy_only).first, tag_error(yaw_only).first, tag_error(along_only).first,
+                    tag_error(cross_only).first, tag_error(rfid.trajectory()).first);
+      }
       const auto [tt, nt] = tag_error(truth);
       const auto [to, no] = tag_error(odo.trajectory());
       const auto& ch = isar->isar().candidates()[isar->isar().chosen()];

@@ -33,6 +33,7 @@ add_library(relock STATIC
   relock/io/tags_csv.cpp
   relock/io/tum.cpp
   relock/correction/drift_correction.cpp
+  relock/correction/trajectory_refinement.cpp
   relock/eval/relations.cpp
   relock/eval/statistics.cpp
   relock/eval/trajectory_metrics.cpp

@@ -30,6 +30,7 @@ add_executable(relock_tests
   lidar/likelihood_grid_test.cpp
   lidar/scan_map_agreement_test.cpp
   correction/drift_correction_test.cpp
+  correction/trajectory_refinement_test.cpp
   report/line_plot_test.cpp
   report/map_canvas_test.cpp
   report/tag_figures_test.cpp

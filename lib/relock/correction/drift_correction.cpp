@@ -11,22 +11,37 @@
 namespace relock::correction {
 
 void CorrectionOptions::bind(core::IniSection& s) {
-  s.add("method", method, "mean | local: which correction error_corrected_m reports")
+  s.add("method", method,
+        "mean | local | trajectory: which correction error_corrected_m reports (trajectory: the path refined on the "
+        "reference phases, the targets localized from it; none: no correction)")
       .add("radius_m", radius_m, "local: weight by the distance between target and reference estimates")
       .add("path_scale_m", path_scale_m, "local: and by their distance along the path")
       .add("prior_weight", prior_weight, "local: weight of the mean error, where no reference is near")
       .add("outlier_m", outlier_m,
            "a reference whose error differs this much, and 10x the lower quartile of such differences, from the local "
            "correction of the others at it is left out (moved after its survey)");
+  refine.bind(s);
 }
 
 void CorrectionOptions::validate(const std::string& source) const {
-  if (method != "mean" && method != "local" && method != "none")
-    throw Error(source + ": [correction] method: '" + method + "' is not mean, local or none");
+  if (method != "mean" && method != "local" && method != "trajectory" && method != "none")
+    throw Error(source + ": [correction] method: '" + method + "' is not mean, local, trajectory or none");
   core::require_positive(source, "correction", "radius_m", radius_m);
   core::require_positive(source, "correction", "path_scale_m", path_scale_m);
   core::require_positive(source, "correction", "prior_weight", prior_weight);
   core::require_positive(source, "correction", "outlier_m", outlier_m);
+  refine.validate(source);
+}
+
+std::optional<ReferenceError> reference_error(const rfid::TagResult& r) {
+  if (r.tag.role != core::TagRole::kReference || r.estimate.status != rfid::TagStatus::kLocated) return std::nullopt;
+  ReferenceError e;
+  e.epc = r.tag.epc;
+  e.surveyed = {*r.tag.x, *r.tag.y, r.tag.z.value_or(r.estimate.position.z())};
+  e.estimated = r.estimate.position;
+  // A height the fit assumed is no error of the trajectory's.
+  if (!r.estimate.height_estimated) e.estimated.z() = e.surveyed.z();
+  return e;
 }
 
 double path_position(const core::Trajectory& trajectory, const Eigen::Vector2d& p) {
@@ -144,15 +159,10 @@ std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>
                                               const core::Trajectory& trajectory, const CorrectionOptions& o) {
   CorrectionResult out;
   for (const auto& r : results) {
-    if (r.tag.role != core::TagRole::kReference || r.estimate.status != rfid::TagStatus::kLocated) continue;
-    ReferenceError e;
-    e.epc = r.tag.epc;
-    e.surveyed = {*r.tag.x, *r.tag.y, r.tag.z.value_or(r.estimate.position.z())};
-    e.estimated = r.estimate.position;
-    // A height the fit assumed is no error of the trajectory's.
-    if (!r.estimate.height_estimated) e.estimated.z() = e.surveyed.z();
-    e.path_s = path_position(trajectory, e.estimated.head<2>());
-    out.references.push_back(e);
+    auto e = reference_error(r);
+    if (!e) continue;
+    e->path_s = path_position(trajectory, e->estimated.head<2>());
+    out.references.push_back(*e);
   }
   if (out.references.empty()) return std::nullopt;
   // A reference is left out when its neighbours predict its error far worse

@@ -10,18 +10,21 @@
 
 #include "relock/core/ini_section.h"
 #include "relock/core/trajectory.h"
+#include "relock/correction/trajectory_refinement.h"
 #include "relock/rfid/tag_localization.h"
 
 namespace relock::correction {
 
 /// [correction]: reference-tag drift correction of the target estimates.
 struct CorrectionOptions {
-  std::string method = "local";  // mean | local: the one error_corrected_m reports; none: no correction
+  // mean | local | trajectory: the one error_corrected_m reports; none: no correction
+  std::string method = "trajectory";
   bool enabled() const { return method != "none"; }
   double radius_m = 2.0;         // local: weight exp(-d^2 / 2 r^2) by distance between estimates
   double path_scale_m = 3.0;     // local: and exp(-ds^2 / 2 s^2) by distance along the path
   double prior_weight = 0.05;    // local: the mean error's weight, where no reference is near
   double outlier_m = 0.4;        // a reference whose error differs this much from its neighbours' is left out
+  RefinementOptions refine;      // trajectory: refine_* keys
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;
 };
@@ -35,6 +38,10 @@ struct ReferenceError {
   double path_s = 0.0;  // arclength of the trajectory's closest approach, m
   Eigen::Vector3d error() const { return estimated - surveyed; }
 };
+
+/// A located reference's error (estimate - survey; an assumed height is no
+/// error), without its path position; nullopt for a target or a tag not located.
+std::optional<ReferenceError> reference_error(const rfid::TagResult& result);
 
 /// Leave-one-out over the references: each one corrected by the others and
 /// compared with its survey; the measure of the correction on data without
@@ -60,8 +67,12 @@ struct CorrectionResult {
   double rotation_prior_m2 = std::numeric_limits<double>::infinity();
   bool local_rotation() const { return std::isfinite(rotation_prior_m2); }
   std::map<std::string, Eigen::Vector3d> mean_corrected, local_corrected;  // per located tag (targets and references)
-  /// The estimates of one correction: "mean" or "local".
+  std::optional<TrajectoryCorrection> trajectory;  // method = trajectory (correct_trajectory)
+  bool refined() const { return trajectory && trajectory->used; }
+  /// The estimates of one correction: "mean", "local" or "trajectory" (the
+  /// local one where the trajectory was not refined).
   const std::map<std::string, Eigen::Vector3d>& corrected(const std::string& method) const {
+    if (method == "trajectory" && refined()) return trajectory->corrected;
     return method == "mean" ? mean_corrected : local_corrected;
   }
   std::optional<LeaveOneOut> leave_one_out;  // needs at least 2 references
@@ -81,6 +92,17 @@ struct CorrectionResult {
 /// error is smooth along the path, a moved tag's is not.
 std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>& results,
                                               const core::Trajectory& trajectory, const CorrectionOptions& options);
+
+/// method = trajectory: refines `trajectory` on the reference phases
+/// (refine_trajectory; `shape`: the odometry, whose local increments it
+/// keeps), without the references `drift` left out, and localizes every tag
+/// from the refined path; the held-out score refits without each fold.
+TrajectoryCorrection correct_trajectory(const CorrectionResult& drift, const core::Trajectory& trajectory,
+                                        const core::Trajectory& shape, const std::vector<core::RfidRead>& reads,
+                                        const core::AntennaMounts& mounts, const core::TagMap& tags,
+                                        const OdometryNoiseModel& noise, const CorrectionOptions& options,
+                                        const rfid::TagLocalizationOptions& localization,
+                                        const std::vector<rfid::TagResult>& results);
 
 /// Arclength of the trajectory's point closest (in the plane) to `p`.
 double path_position(const core::Trajectory& trajectory, const Eigen::Vector2d& p);

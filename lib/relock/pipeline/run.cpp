@@ -409,6 +409,47 @@ report::Color tracker_color(const std::string& name) {
   return {150, 30, 170};  // fused
 }
 
+// The odometry's noise for the trajectory refinement: the robot's, as the
+// run configuration states it in [filter] (a walk with time); where it
+// states none, the RFID estimator's walk with travel ([segment]).
+correction::OdometryNoiseModel odometry_noise(const RunOptions& o) {
+  correction::OdometryNoiseModel n;
+  n.time_xy = o.filter.motion_time_std_xy;
+  n.time_yaw = o.filter.motion_time_std_yaw;
+  if (n.time_xy == 0 && n.time_yaw == 0) n.travel_xy = o.rfid.segment.odometry_std_xy, n.travel_yaw = o.rfid.segment.odometry_std_yaw;
+  return n;
+}
+
+// The summary's "corrected.trajectory": what the refinement did and the
+// targets localized from the refined path.
+template <typename Stats>
+Json trajectory_json(const correction::TrajectoryCorrection& tc, const std::vector<double>& errors, const Stats& stats) {
+  const auto& r = tc.refinement;
+  Json j;
+  j["refined"] = r.refined;
+  j["used"] = tc.used;
+  j["reason"] = tc.used ? Json(nullptr) : Json(tc.reason);
+  stats(errors, j);
+  j["n_knots"] = r.n_knots;
+  j["n_references"] = r.references.size();
+  Json rejected = Json::array();
+  for (const auto& [epc, rms] : r.rejected) rejected.push_back({{"epc", epc}, {"phase_rms_rad", rms}});
+  j["references_rejected"] = rejected;
+  j["n_reads"] = r.n_reads;
+  j["n_links_cut"] = r.n_links_cut;
+  j["phase_rms_before_rad"] = r.refined ? Json(r.rms_before) : Json(nullptr);
+  j["phase_rms_after_rad"] = r.refined ? Json(r.rms_after) : Json(nullptr);
+  j["iterations"] = r.iterations;
+  j["prior_std_xy_m"] = r.refined ? Json(r.prior_std_xy) : Json(nullptr);
+  if (tc.held_out) {
+    j["held_out"] = {{"n", tc.held_out->n}, {"folds", tc.held_out->folds}, {"raw_m", tc.held_out->raw_m},
+                     {"refined_m", tc.held_out->refined_m}};
+  } else {
+    j["held_out"] = nullptr;
+  }
+  return j;
+}
+
 // One trajectory's tags on the map: true positions, estimates with an
 // error line from the truth, and the corrected estimates.
 void draw_tags(const std::shared_ptr<mrpt::maps::COccupancyGridMap2D>& grid, const tracking::Tracker& tr,
@@ -418,7 +459,10 @@ void draw_tags(const std::shared_ptr<mrpt::maps::COccupancyGridMap2D>& grid, con
   report::MapCanvas canvas(*grid);
   canvas.title("relock run: tags from the " + tr.name() + " trajectory, before and after " + method + " correction");
   canvas.path(tr.trajectory(), tracker_color(tr.name()), 1);
-  const report::Color ref{200, 30, 30}, target{30, 150, 60}, est{20, 20, 20}, corrected{230, 120, 0}, err{220, 0, 0};
+  const report::Color ref{200, 30, 30}, target{30, 150, 60}, est{20, 20, 20}, corrected{230, 120, 0}, err{220, 0, 0},
+      refined{140, 80, 20};  // brown: no tracker's colour, not the estimates' black
+  const bool show_refined = method == "trajectory" && corr && corr->refined();
+  if (show_refined) canvas.path(corr->trajectory->refinement.trajectory, refined, 1);
   const auto& fixed = corr ? corr->corrected(method) : std::map<std::string, Eigen::Vector3d>{};
   for (const auto& r : results) {
     if (r.tag.has_xy()) canvas.marker(*r.tag.x, *r.tag.y, r.tag.role == core::TagRole::kReference ? ref : target,
@@ -429,12 +473,14 @@ void draw_tags(const std::shared_ptr<mrpt::maps::COccupancyGridMap2D>& grid, con
     canvas.disc(p.x(), p.y(), 0.02, est);
     if (const auto it = fixed.find(r.tag.epc); it != fixed.end()) canvas.disc(it->second.x(), it->second.y(), 0.02, corrected);
   }
-  canvas.legend({{tr.name() + " trajectory", tracker_color(tr.name())},
-                 {"reference tag", ref},
-                 {"target tag (true)", target},
-                 {"target estimate", est},
-                 {"after " + method + " correction", corrected},
-                 {"error (true to estimate)", err}});
+  std::vector<std::pair<std::string, report::Color>> legend{{tr.name() + " trajectory", tracker_color(tr.name())}};
+  if (show_refined) legend.push_back({"refined on the reference phases", refined});
+  legend.insert(legend.end(), {{"reference tag", ref},
+                               {"target tag (true)", target},
+                               {"target estimate", est},
+                               {"after " + method + " correction", corrected},
+                               {"error (true to estimate)", err}});
+  canvas.legend(legend);
   canvas.save_png(file.string());
 }
 
@@ -449,6 +495,7 @@ struct TagsStage {
   Json json = Json::object();  // the summary's "tags"
   std::vector<TrackerTags> per_tracker;
   double per_tag_ms = NAN;
+  Json correction_timing = Json::object();  // the summary's timing.trajectory_correction (times vary run to run)
 };
 
 // Tags localized from each trajectory: tags_<tracker>.csv and the summary's "tags".
@@ -494,9 +541,17 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
         // Its correction, table and picture too: they need only this trajectory's tags.
         auto& rows = table[k];
         rows = rfid::result_rows(results);
-        const auto& corr = corrections[k] = o.correction.enabled()
-                                                ? correction::correct_drift(results, tr->trajectory(), o.correction)
-                                                : std::nullopt;
+        auto& corr = corrections[k] = o.correction.enabled()
+                                          ? correction::correct_drift(results, tr->trajectory(), o.correction)
+                                          : std::nullopt;
+        if (corr && o.correction.method == "trajectory") {
+          // The refinement keeps the odometry's local shape (its noise is
+          // the robot's); without an odometry track, the trajectory's own.
+          const tracking::Tracker* odo = trackers.find("odometry");
+          const core::Trajectory& shape = odo && odo->trajectory().size() >= 2 ? odo->trajectory() : tr->trajectory();
+          corr->trajectory = correction::correct_trajectory(*corr, tr->trajectory(), shape, rec.reads, mounts, *in.tags,
+                                                            odometry_noise(o), o.correction, to, results);
+        }
         if (corr)
           for (std::size_t i = 0; i < rows.size(); ++i)
             if (results[i].tag.role == core::TagRole::kTarget)
@@ -517,7 +572,7 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
     const auto& rows = table[k];
     const auto& corr = corrections[k];
     // Target errors of the located targets: raw, and after each correction.
-    std::vector<double> err, err_mean, err_local;
+    std::vector<double> err, err_mean, err_local, err_trajectory;
     std::size_t targets = 0, located = 0;
     double secs = 0;
     for (const auto& r : results) secs += r.seconds;
@@ -530,9 +585,13 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
       if (!corr) continue;
       if (const auto e = corrected_error(corr->mean_corrected, results[i])) err_mean.push_back(*e);
       if (const auto e = corrected_error(corr->local_corrected, results[i])) err_local.push_back(*e);
+      if (corr->trajectory)
+        if (const auto e = corrected_error(corr->trajectory->corrected, results[i])) err_trajectory.push_back(*e);
     }
     if (!results.empty()) stage.per_tag_ms = 1e3 * secs / results.size();
-    const std::vector<double>& err_configured = o.correction.method == "mean" ? err_mean : err_local;
+    const std::vector<double>& err_configured = o.correction.method == "mean"             ? err_mean
+                                                : corr && corr->refined() ? err_trajectory
+                                                                          : err_local;
     const auto stats = [](const std::vector<double>& v, Json& j) {
       double mean = 0;
       for (double x : v) mean += x;
@@ -561,6 +620,12 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
       c["local_rotation_prior_m2"] = number(corr->rotation_prior_m2);  // null: a constant local field
       c["mean"] = by_mean;
       c["local"] = by_local;
+      if (corr->trajectory) {
+        c["trajectory"] = trajectory_json(*corr->trajectory, err_trajectory, stats);
+        const auto& tc = *corr->trajectory;
+        stage.correction_timing[tr->name()] = {{"total_s", tc.seconds}, {"refine_s", tc.refine_seconds},
+                                               {"localize_s", tc.locate_seconds}, {"held_out_s", tc.held_out_seconds}};
+      }
       if (corr->leave_one_out) {
         Json loo;
         loo["n"] = corr->leave_one_out->n;
@@ -845,6 +910,7 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   stages["tags_s"] = tags_s;
   stages["report_s"] = report_s;
   timing["stages"] = stages;
+  if (!tag_stage.correction_timing.empty()) timing["trajectory_correction"] = tag_stage.correction_timing;
   Json memory;
   memory["peak_after_tracking_mb"] = tracking_peak_mb;
   memory["peak_mb"] = peak_rss_mb();
@@ -875,8 +941,9 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
     };
     if (!tags.empty()) {
       out << "## Target tags (" << o.tags.method << ", mean error)\n\n"
-          << "| trajectory | located | raw | mean-corrected | local-corrected | references, leave-one-out raw / mean / local |\n"
-          << "|---|---|---|---|---|---|\n";
+          << "| trajectory | located | raw | mean-corrected | local-corrected | references, leave-one-out raw / mean / local "
+             "| refined trajectory | references held out, raw / refined |\n"
+          << "|---|---|---|---|---|---|---|---|\n";
       for (const auto& [name, t] : tags.items()) {
         const Json& c = t["corrected"];
         out << "| " << name << " | " << t["n_located"].get<std::size_t>() << " / " << t["n_targets"].get<std::size_t>()
@@ -885,6 +952,21 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
         if (!c.is_null() && !c["leave_one_out"].is_null()) {
           const Json& l = c["leave_one_out"];
           out << l["n"].get<std::size_t>() << ": " << cm(l["raw_m"]) << " / " << cm(l["mean_m"]) << " / " << cm(l["local_m"]);
+        } else {
+          out << "–";
+        }
+        // The trajectory correction: its targets, whether they are the
+        // configured correction's, and its honest score.
+        const Json* tj = !c.is_null() && c.contains("trajectory") ? &c["trajectory"] : nullptr;
+        out << " | ";
+        if (tj && (*tj)["refined"].get<bool>())
+          out << cm((*tj)["mean_error_m"]) << ((*tj)["used"].get<bool>() ? " (used)" : " (not used: local)");
+        else
+          out << (tj ? "not refined" : "–");
+        out << " | ";
+        if (tj && !(*tj)["held_out"].is_null()) {
+          const Json& h = (*tj)["held_out"];
+          out << h["n"].get<std::size_t>() << ": " << cm(h["raw_m"]) << " / " << cm(h["refined_m"]);
         } else {
           out << "–";
         }

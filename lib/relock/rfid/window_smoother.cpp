@@ -7,11 +7,6 @@
 namespace relock::rfid {
 namespace {
 
-Eigen::Vector3d odometry_residual(const core::Pose2D& a, const core::Pose2D& b, const core::Pose2D& z) {
-  const core::Pose2D r = core::relative(b, a);
-  return {r.x - z.x, r.y - z.y, core::wrap_to_pi(r.yaw - z.yaw)};
-}
-
 // Huber on a Mahalanobis^2 m2 (k <= 0: quadratic): its cost, and the
 // weight of the term's information in the Gauss-Newton step (IRLS).
 double huber_cost(double m2, double k) { return k <= 0 || m2 <= k * k ? m2 : 2 * k * std::sqrt(m2) - k * k; }
@@ -37,13 +32,24 @@ void phase_terms(const WindowProblem& pb, const std::vector<core::Pose2D>& x, st
 
 }  // namespace
 
+Eigen::Vector3d odometry_link_residual(const core::Pose2D& a, const core::Pose2D& b, const core::Pose2D& z,
+                                       Eigen::Matrix3d* ja, Eigen::Matrix3d* jb) {
+  const core::Pose2D r = core::relative(b, a);
+  if (ja || jb) {
+    const double c = std::cos(a.yaw), s = std::sin(a.yaw), dx = b.x - a.x, dy = b.y - a.y;
+    if (ja) *ja << -c, -s, -s * dx + c * dy, s, -c, -c * dx - s * dy, 0, 0, -1;
+    if (jb) *jb << c, s, 0, -s, c, 0, 0, 0, 1;
+  }
+  return {r.x - z.x, r.y - z.y, core::wrap_to_pi(r.yaw - z.yaw)};
+}
+
 double window_cost(const WindowProblem& pb, const std::vector<core::Pose2D>& x) {
   std::vector<double> e;
   phase_terms(pb, x, e, nullptr);
   double f = 0.0;
   for (std::size_t i = 0; i < e.size(); ++i) f += pb.piece_weight[pb.reads[i].piece] * e[i] * e[i];
   for (std::size_t j = 1; j < x.size(); ++j) {
-    const Eigen::Vector3d r = odometry_residual(x[j - 1], x[j], pb.odometry[j]);
+    const Eigen::Vector3d r = odometry_link_residual(x[j - 1], x[j], pb.odometry[j]);
     f += huber_cost(r.dot(pb.odometry_information[j] * r), pb.odometry_huber);
   }
   const Eigen::Vector3d r0 = prior_residual(x[0], pb.prior);
@@ -106,12 +112,8 @@ WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {
     for (std::size_t p = 0; p < pb.n_pieces; ++p)
       if (count[p]) H -= pb.piece_weight[p] / static_cast<double>(count[p]) * mean[p] * mean[p].transpose();
     for (std::size_t j = 1; j < M; ++j) {
-      const auto &a = x[j - 1], &b = x[j];
-      const Eigen::Vector3d r = odometry_residual(a, b, pb.odometry[j]);
-      const double c = std::cos(a.yaw), s = std::sin(a.yaw), dx = b.x - a.x, dy = b.y - a.y;
       Eigen::Matrix3d Ja, Jb;
-      Ja << -c, -s, -s * dx + c * dy, s, -c, -c * dx - s * dy, 0, 0, -1;
-      Jb << c, s, 0, -s, c, 0, 0, 0, 1;
+      const Eigen::Vector3d r = odometry_link_residual(x[j - 1], x[j], pb.odometry[j], &Ja, &Jb);
       const Eigen::Matrix3d W = huber_weight(r.dot(pb.odometry_information[j] * r), pb.odometry_huber) * pb.odometry_information[j];
       const int ka = 3 * static_cast<int>(j - 1), kb = 3 * static_cast<int>(j);
       H.block<3, 3>(ka, ka) += Ja.transpose() * W * Ja;

@@ -63,6 +63,13 @@ Eigen::Matrix3d odometry_increment_covariance(const std::vector<core::Pose2D>& p
 /// centred on their mean: the Schur complement).
 WindowSolution smooth_window(const WindowProblem& problem, int max_iterations = 15);
 
+/// An odometry link's residual: b in a's frame against the measured
+/// increment z (heading wrapped); `ja`, `jb` (when given) its derivative
+/// over a's and b's poses. The joint window's and the batch trajectory
+/// refinement's (correction/trajectory_refinement) odometry term.
+Eigen::Vector3d odometry_link_residual(const core::Pose2D& a, const core::Pose2D& b, const core::Pose2D& z,
+                                       Eigen::Matrix3d* ja = nullptr, Eigen::Matrix3d* jb = nullptr);
+
 /// The cost smooth_window minimizes (for tests).
 double window_cost(const WindowProblem& problem, const std::vector<core::Pose2D>& poses);
 

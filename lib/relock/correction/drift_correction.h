@@ -95,7 +95,7 @@ std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>
 
 /// method = trajectory: refines `trajectory` on the reference phases
 /// (refine_trajectory; `shape`: the odometry, whose local increments it
-/// keeps), without the references `drift` left out, and localizes every tag
+/// keeps), without the references `drift` left out, and localizes every target
 /// from the refined path; the held-out score refits without each fold.
 TrajectoryCorrection correct_trajectory(const CorrectionResult& drift, const core::Trajectory& trajectory,
                                         const core::Trajectory& shape, const std::vector<core::RfidRead>& reads,

@@ -613,7 +613,17 @@ TrajectoryCorrection correct_trajectory(const CorrectionResult& drift, const cor
   out.refine_seconds = since(t0);
   if (out.refinement.refined) {
     const auto t1 = std::chrono::steady_clock::now();
-    for (const auto& r : rfid::locate_tags(reads, out.refinement.trajectory, mounts, tags, localization))
+    // The targets (and EPCs in no tag list) only: the references' own
+    // estimates from a path fitted to them would be in-sample.
+    core::TagMap targets;
+    for (const auto& t : tags.tags())
+      if (t.role != core::TagRole::kReference) targets.add(t);
+    std::vector<core::RfidRead> target_reads;
+    for (const auto& r : reads) {
+      const core::Tag* t = tags.find(r.epc);
+      if (!t || t->role != core::TagRole::kReference) target_reads.push_back(r);
+    }
+    for (const auto& r : rfid::locate_tags(target_reads, out.refinement.trajectory, mounts, targets, localization))
       if (r.estimate.status != rfid::TagStatus::kNotLocated) out.corrected[r.tag.epc] = r.estimate.position;
     out.locate_seconds = since(t1);
     const auto t2 = std::chrono::steady_clock::now();

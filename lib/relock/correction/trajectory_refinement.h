@@ -115,7 +115,7 @@ struct TrajectoryCorrection {
   // does (its leave-one-out); otherwise the local correction, and why.
   bool used = false;
   std::string reason;
-  std::map<std::string, Eigen::Vector3d> corrected;  // located tags, from the refined path
+  std::map<std::string, Eigen::Vector3d> corrected;  // located targets, from the refined path
   std::optional<HeldOutScore> held_out;
   double seconds = 0.0;  // all of it
   double refine_seconds = 0.0, locate_seconds = 0.0, held_out_seconds = 0.0;

@@ -333,9 +333,10 @@ int run(int argc, char** argv) {
     }
     if (const auto* fc = fused ? fused->fusion_counts() : nullptr)
       std::printf("        fused: %zu RFID poses used (%zu down-weighted), %zu beyond the gate, %zu injections, %zu lidar "
-                  "collapses; estimator: %zu checks (%zu moved the track), %zu lost\n",
+                  "collapses; estimator: %zu checks (%zu moved the track), %zu lost, %zu windows with a travel scale\n",
                   fc->used, fc->down_weighted, fc->rejected_gate, fc->injected, fused->report().relocalizations,
-                  fused->rfid_counts()->checks, fused->rfid_counts()->checks_moved, fused->rfid_counts()->lost);
+                  fused->rfid_counts()->checks, fused->rfid_counts()->checks_moved, fused->rfid_counts()->lost,
+                  fused->rfid_counts()->travel_scaled);
     // The global start's outcome as the acceptance states it: the error
     // once the robot has travelled 1 m (the first fix comes before).
     double fe = NAN, fat = NAN;

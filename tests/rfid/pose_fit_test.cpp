@@ -189,6 +189,82 @@ TEST(WindowSmoother, AHuberOdometryLinkBoundsWhatASlipMovesThePoses) {
   EXPECT_NEAR(window_cost(pb, truth), 2 * 3.0 * 6.0 - 9.0, 1e-6);
 }
 
+// A wheel slip of known factor over the whole window: the odometry says
+// 1.3 times the travel the robot made (both wheels spin, a wet floor), so
+// the true travel scale is 1 / 1.3, in the links between the anchors and in
+// each read's offset from its anchor alike. Phase noise 0.1 rad (as the
+// pieces weigh), odometry noise as its information says (1 cm, 1.8 deg per
+// link), the prior on the first anchor noisy as its information says. Over
+// 30 draws the estimated scale is within 4 of its own reported std of the
+// truth, and its error's spread is what that std claims (its RMS over the
+// draws within 0.6-1.5 of the mean reported std: 30 draws put the ratio
+// within ~0.13 of 1 at one sigma). Without the unknown the window spreads
+// the slip over its poses and the newest one is off several times more;
+// without a slip the scale comes out 1 within the same 4 std, and the
+// score test (travel_scale_min_chi2, 99.9 %) leaves it out of the window.
+TEST(WindowSmoother, AWheelSlipOfKnownFactorIsRecoveredAsTheTravelScale) {
+  std::vector<core::Pose2D> truth;
+  const WindowProblem exact = curve_window(truth);
+  const double phase_std = 0.1, odo_xy = 0.01, odo_yaw = std::sqrt(1e-3), overstated = 1.3;
+  const auto slipping = [&](double factor, std::mt19937& rng, double scale_std) {
+    WindowProblem pb = exact;
+    std::normal_distribution<double> n01(0.0, 1.0);
+    for (std::size_t j = 1; j < truth.size(); ++j) {
+      pb.odometry[j] = scale_travel(core::relative(truth[j], truth[j - 1]), factor);
+      pb.odometry[j].x += odo_xy * n01(rng);
+      pb.odometry[j].y += odo_xy * n01(rng);
+      pb.odometry[j].yaw += odo_yaw * n01(rng);
+    }
+    pb.prior = {truth[0].x + odo_xy * n01(rng), truth[0].y + odo_xy * n01(rng), truth[0].yaw + odo_yaw * n01(rng)};
+    pb.read_travel.clear();
+    for (auto& r : pb.reads) {
+      // The truth's offset (x, side) as the slipping odometry reports it;
+      // the phases stay the truth's, plus noise.
+      r.antenna.x() *= factor;
+      pb.read_travel.emplace_back(r.antenna.x(), 0.0);
+      r.phase += phase_std * n01(rng);
+    }
+    pb.travel_scale_std = scale_std;
+    return pb;
+  };
+  std::mt19937 rng(11);
+  double err2 = 0, claimed = 0, newest_with = 0, newest_without = 0;
+  const int draws = 30;
+  for (int k = 0; k < draws; ++k) {
+    const WindowProblem pb = slipping(overstated, rng, 0.3);
+    const WindowSolution s = smooth_window(pb, 30);
+    ASSERT_GT(s.travel_scale_std, 0.0) << "the score test should have asked for the scale (chi2 " << s.travel_scale_chi2 << ")";
+    EXPECT_NEAR(s.travel_scale, 1.0 / overstated, 4 * s.travel_scale_std) << "draw " << k;
+    err2 += std::pow(s.travel_scale - 1.0 / overstated, 2);
+    claimed += s.travel_scale_std / draws;
+    newest_with += std::hypot(s.poses.back().x - truth.back().x, s.poses.back().y - truth.back().y) / draws;
+    WindowProblem fixed = pb;
+    fixed.travel_scale_std = 0.0;
+    const WindowSolution f = smooth_window(fixed, 30);
+    EXPECT_EQ(f.travel_scale, 1.0);
+    newest_without += std::hypot(f.poses.back().x - truth.back().x, f.poses.back().y - truth.back().y) / draws;
+  }
+  const double spread = std::sqrt(err2 / draws);
+  EXPECT_GT(spread, 0.6 * claimed) << "claimed " << claimed;
+  EXPECT_LT(spread, 1.5 * claimed) << "claimed " << claimed;
+  EXPECT_GT(newest_without, 3 * newest_with) << "with the scale " << newest_with;
+  int estimated = 0;
+  for (int k = 0; k < 10; ++k) {
+    WindowProblem pb = slipping(1.0, rng, 0.3);
+    const WindowSolution tested = smooth_window(pb, 30);
+    estimated += tested.travel_scale_std > 0;
+    pb.travel_scale_min_chi2 = 0.0;  // always estimated
+    const WindowSolution s = smooth_window(pb, 30);
+    ASSERT_GT(s.travel_scale_std, 0.0);
+    EXPECT_NEAR(s.travel_scale, 1.0, 4 * s.travel_scale_std) << "no slip, draw " << k;
+    if (tested.travel_scale_std == 0) {
+      EXPECT_EQ(tested.travel_scale, 1.0);
+      EXPECT_LT(tested.travel_scale_chi2, pb.travel_scale_min_chi2 + WindowProblem{}.travel_scale_min_chi2);
+    }
+  }
+  EXPECT_LE(estimated, 1) << "of 10 windows without a slip (a false alarm is 0.1 % each)";
+}
+
 // A straight run of N steps of d with heading noise only: the heading
 // error is a random walk, and the sideways error its sum over the steps,
 // each step taken along its mid heading (core::integrate_wheels). In closed

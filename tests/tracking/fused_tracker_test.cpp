@@ -106,9 +106,9 @@ TEST(FusedTracker, StaysWithTheTagsWhereTheCorridorBlindsTheLidar) {
   // The fused track moves with the filter's draws. Over seeds 1-16 its
   // error after 1 m was 4.5 cm (1.28 x rfid, sd of that mean 0.24 cm)
   // while the filter followed the slipping odometry; with the tags let in
-  // along the blind axis ([fusion] degenerate_std) it is 2.27 cm, 0.64 x
-  // rfid's 3.56 cm. The bound, 0.9 x rfid, is 4 sd of the old mean's
-  // spread above it.
+  // along the blind axis ([fusion] degenerate_std) 2.27 cm, 0.64 x rfid's
+  // 3.56 cm, the estimator's poses themselves 0.3-0.45 m off on the patch.
+  // The bound, 0.9 x rfid, is 4 sd of the old mean's spread above it.
   double sum = o.fused;
   for (unsigned seed = 2; seed <= 16; ++seed) {
     FilterOptions fo;
@@ -119,6 +119,36 @@ TEST(FusedTracker, StaysWithTheTagsWhereTheCorridorBlindsTheLidar) {
     sum += after_1m(fused, r.truth);
   }
   EXPECT_LE(sum / 16, 0.9 * o.rfid) << "rfid " << o.rfid;
+}
+
+// The same corridor with the window's travel scale ([window]
+// travel_scale_std = 0.3): the estimator's poses follow the floor on the
+// wet patch instead of the spinning wheels (0.3-0.45 m off without it), and
+// the blind-axis move takes the cloud with them. Bundled recording, error
+// after 1 m: rfid 2.48 cm (3.56 without), fused over filter seeds 1-16
+// 1.42 cm, 0.57 x rfid (1.31-1.52 cm; 2.27 cm, 0.92 x this rfid, without
+// the scale). The bound, 0.7 x rfid over seeds 1-4, lies more than 0.1 of
+// rfid from each (the seeds' sd: 0.02 of rfid, 0.01 for a mean of 4).
+TEST(FusedTracker, FollowsTheWetPatchWithTheWindowsTravelScale) {
+  const Recording& r = bundled("corridor_long");
+  RfidTrackingOptions scaled;
+  scaled.window.travel_scale_std = 0.3;
+  const auto start = r.truth.poses().front().pose;
+  RfidTracker rfid(r.tags, r.mounts, scaled, start);
+  for (const auto& e : r.events) rfid.process(e);
+  const double e_rfid = after_1m(rfid, r.truth);
+  EXPECT_GT(rfid.counts().travel_scaled, 0u);
+  double sum = 0;
+  for (unsigned seed = 1; seed <= 4; ++seed) {
+    FilterOptions fo;
+    fo.seed = seed;
+    ParticleFilterTracker fused("fused", r.grid, fo, start, RfidFusion{r.tags, r.mounts, scaled, {}});
+    for (const auto& e : r.events) fused.process(e);
+    sum += after_1m(fused, r.truth);
+    EXPECT_GT(fused.rfid_counts()->travel_scaled, 0u);
+  }
+  EXPECT_LT(e_rfid, 0.03);
+  EXPECT_LE(sum / 4, 0.7 * e_rfid) << "rfid " << e_rfid;
 }
 
 // warehouse_symmetric: identical aisles and a 5 m lidar, unknown start; the

@@ -172,6 +172,54 @@ TEST(RfidTracker, SmoothedOutputSettlesEachPoseOnceTheWindowHasPassedIt) {
   EXPECT_LT(*es->ate_mean_after_1m, *ec->ate_mean_after_1m);
 }
 
+// corridor_long's wet patch: from x = 14 m, for 2 m of travel, both wheels
+// read 30 % more than they turn the robot forward, so the true travel is
+// 1 / 1.3 of the odometry's. With [window] travel_scale_std the joint
+// window estimates that scale: every window wholly on the patch (its 1 m
+// of odometry is 0.77 m of floor: the newest anchor beyond x = 14.9 m) gets
+// it, within 4 of its own std of 1 / 1.3, and the track there follows the
+// floor rather than the wheels. Off the patch the score test leaves the
+// scale out of nearly every window (the false alarms of a misspecified
+// model: a few per run at most).
+TEST(RfidTracker, AWetPatchIsTrackedAsAScaleOnTheTravel) {
+  const Recording& r = bundled("corridor_long");
+  RfidTrackingOptions scaled;
+  scaled.window.travel_scale_std = 0.3;
+  const auto plain = track(r, true), t = track(r, true, nullptr, scaled);
+  std::size_t on_patch = 0, off_patch = 0, off_scaled = 0;
+  for (const auto& e : t->estimates()) {
+    if (!e.accepted || e.global) continue;
+    const auto q = r.truth.interpolate(e.t);
+    ASSERT_TRUE(q);
+    if (q->x > 14.9 && q->x < 16.0) {
+      ++on_patch;
+      ASSERT_GT(e.travel_scale_std, 0.0) << "t " << e.t - r.truth.start_time();
+      EXPECT_NEAR(e.travel_scale, 1.0 / 1.3, 4 * e.travel_scale_std) << "t " << e.t - r.truth.start_time();
+    } else if (q->x < 13.0 || q->x > 17.5) {
+      ++off_patch;
+      off_scaled += e.travel_scale_std > 0;
+    }
+  }
+  EXPECT_GE(on_patch, 5u);
+  EXPECT_GT(off_patch, 100u);
+  EXPECT_LE(off_scaled, off_patch / 20) << "of " << off_patch;
+  EXPECT_GE(t->counts().travel_scaled, on_patch);
+  // Over the patch and the metre after it (where the plain window still
+  // holds slipped links), the scaled track is several times closer (this
+  // recording: 11.4 cm plain, 1.9 cm scaled; 9 windows on the patch, none
+  // of 173 off it scaled).
+  const double t0 = r.truth.start_time();
+  double enter = NAN, leave = NAN;
+  for (const auto& p : r.truth.poses()) {
+    if (std::isnan(enter) && p.pose.x >= 14.0) enter = p.t;
+    if (std::isnan(leave) && p.pose.x >= 17.0) leave = p.t;
+  }
+  ASSERT_TRUE(std::isfinite(enter) && std::isfinite(leave) && enter > t0);
+  const double e_plain = mean_error(plain->trajectory(), r.truth, enter, leave);
+  const double e_scaled = mean_error(t->trajectory(), r.truth, enter, leave);
+  EXPECT_LT(e_scaled, e_plain / 3) << "plain " << e_plain;
+}
+
 TEST(RfidTracker, RfidSilentFor30sTheTrackGoesOnByOdometryAndRelocks) {
   const Recording& clean = bundled("lab_desks");
   Recording r = clean;

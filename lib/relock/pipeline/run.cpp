@@ -263,6 +263,7 @@ Json segments_json(const rfid::EstimatorCounts& c) {
   j["lost"] = c.lost;
   j["last_global_margin"] = number(c.global_attempts ? std::optional<double>(c.last_margin) : std::nullopt);
   j["tags_left_out"] = c.tags_left_out;
+  j["travel_scaled"] = c.travel_scaled;
   j["reads_unknown_epc"] = c.reads_unknown_epc;
   j["reads_target"] = c.reads_target;
   j["reads_unplaced"] = c.reads_unplaced;

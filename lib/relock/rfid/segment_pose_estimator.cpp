@@ -82,6 +82,12 @@ void WindowOptions::bind(core::IniSection& s) {
       .add("odometry_huber", odometry_huber,
            "joint: > 0, an odometry link beyond this Mahalanobis distance costs linearly (Huber: a slip is an "
            "outlier); 0: quadratic")
+      .add("travel_scale_std", travel_scale_std,
+           "joint: > 0, the window's travel scale (true over odometry travel: wheel slip) is a further unknown with "
+           "the prior N(1, this^2); 0: off")
+      .add("travel_scale_min_chi2", travel_scale_min_chi2,
+           "joint, travel_scale_std > 0: the scale is estimated only where its score test (chi^2, 1 dof: the cost "
+           "it saves) reaches this; 0: always")
       .add("output", output,
            "the rfid tracker's trajectory: causal (each pose as estimated then) | smoothed (fixed-lag: each pose "
            "once the window no longer moves it)");
@@ -98,6 +104,8 @@ void WindowOptions::validate(const std::string& source) const {
     throw Error(source + ": [window] odometry_covariance: '" + odometry_covariance + "' is not propagated or diagonal");
   if (!(odometry_std_lateral >= 0)) throw Error(source + ": [window] odometry_std_lateral_m must be >= 0");
   if (!(odometry_huber >= 0)) throw Error(source + ": [window] odometry_huber must be >= 0");
+  if (!(travel_scale_std >= 0)) throw Error(source + ": [window] travel_scale_std must be >= 0");
+  if (!(travel_scale_min_chi2 >= 0)) throw Error(source + ": [window] travel_scale_min_chi2 must be >= 0");
   if (output != "causal" && output != "smoothed")
     throw Error(source + ": [window] output: '" + output + "' is not causal or smoothed");
 }
@@ -404,6 +412,7 @@ bool SegmentPoseEstimator::doubt() {
   // the global start takes over on the latest path.
   if (++doubts_ < so_.lost_after) return false;
   tracking_ = false;
+  travel_scale_ = 1.0;  // nothing known of the slip any more
   relocalizing_ = true;
   relocal_failures_ = 0;
   search_start_ = window_start(newest(), go_.max_travel_m);
@@ -503,18 +512,30 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
     const core::Pose2D step = core::relative(at(r.sample + 1).odometry, o0);
     const core::Pose2D odo = core::compose(o0, {r.frac * step.x, r.frac * step.y, r.frac * step.yaw});
     const auto& m = mounts_[r.antenna];
-    const core::Pose2D a = core::compose(core::relative(odo, at(anchors_[j]).odometry), {m.x, m.y, m.yaw});
+    const core::Pose2D from_anchor = core::relative(odo, at(anchors_[j]).odometry);
+    const core::Pose2D a = core::compose(from_anchor, {m.x, m.y, m.yaw});
     PoseFitRead f = st.reads[i];
     f.moves = true;
     f.antenna = {a.x, a.y};
     pb.reads.push_back(f);
+    pb.read_travel.emplace_back(from_anchor.x, from_anchor.y);
     pb.segment.push_back(static_cast<int>(j));
     piece_reads[f.piece]++;
   }
   pb.n_pieces = st.n_pieces;
   pb.piece_weight = piece_weights(piece_reads, st.travel, wo_.multipath_correlation_m, &st.multipath_variance);
   pb.odometry_huber = wo_.odometry_huber;
-  const WindowSolution sol = smooth_window(pb);
+  pb.travel_scale_std = wo_.travel_scale_std;
+  pb.travel_scale_min_chi2 = wo_.travel_scale_min_chi2;
+  WindowSolution sol = smooth_window(pb);
+  if (sol.travel_scale_std > 0 && sol.rms > 2 * wo_.phase_std) {
+    // A slip leaves phases that fit as well as ever once the travel is
+    // scaled; an RMS still twice the noise the reads weigh with (hundreds
+    // of reads: far beyond chance) is something else (a kidnap, a moved
+    // tag), which the scale would only hide from the residual test.
+    pb.travel_scale_std = 0.0;
+    sol = smooth_window(pb);
+  }
   const Eigen::Matrix3d cov = sol.covariance.bottomRightCorner<3, 3>();
   est.rms = sol.rms;
   est.n_reads = pb.reads.size();
@@ -526,19 +547,23 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
     est.reason = "window: position std too large";
     return false;
   }
-  // Place every sample from its segment's anchor by the odometry; those
-  // before the window follow its oldest anchor rigidly.
+  // Place every sample from its segment's anchor by the odometry (its
+  // travel scaled); those before the window follow its oldest anchor rigidly.
   const core::Pose2D old0 = at(A0).world;
   for (std::size_t s = base_; s < A0; ++s) at(s).world = core::compose(sol.poses[0], core::relative(at(s).world, old0));
   std::size_t j = 0;
   for (std::size_t s = A0; s <= newest(); ++s) {
     while (anchors_[j] < s) ++j;
-    at(s).world = core::compose(sol.poses[j], core::relative(at(s).odometry, at(anchors_[j]).odometry));
+    at(s).world = core::compose(sol.poses[j], scale_travel(core::relative(at(s).odometry, at(anchors_[j]).odometry), sol.travel_scale));
   }
   for (std::size_t k = 0; k < M; ++k) anchor_cov_[k] = sol.covariance.block<3, 3>(3 * k, 3 * k);
   cov_ = cov;
+  travel_scale_ = sol.travel_scale;
+  counts_.travel_scaled += sol.travel_scale_std > 0;
   est.pose = sol.poses.back();
   est.covariance = cov;
+  est.travel_scale = sol.travel_scale;
+  est.travel_scale_std = sol.travel_scale_std;
   return true;
 }
 
@@ -631,6 +656,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {
   }
   move_rigidly(base_, newest(), anchor, g.fix.pose);
   tracking_ = true;
+  travel_scale_ = 1.0;
   relocalizing_ = false;
   segment_start_ = newest();
   cov_ = g.fix.covariance;
@@ -680,7 +706,9 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::add_odometry(double t, cons
     double reach = 0.0;  // the farthest antenna from the robot's centre sets the travel of a turn
     for (const auto& m : mounts_) reach = std::max(reach, std::hypot(m.x, m.y));
     const double ds = std::hypot(inc.x, inc.y) + reach * std::abs(inc.yaw);
-    samples_.push_back({t, odometry, core::compose(prev.world, inc), prev.travel + ds});
+    // Dead reckoning with the last window's travel scale (1 unless
+    // [window] travel_scale_std: a slip lasts).
+    samples_.push_back({t, odometry, core::compose(prev.world, scale_travel(inc, travel_scale_)), prev.travel + ds});
     if (tracking_) grow_covariance(ds);
   }
   samples_.back().placed = tracking_;

@@ -89,6 +89,22 @@ struct WindowOptions {
   // Default 0: 3 helps the RFID-only track on corridor_long only and takes
   // the fused one there from 1.28 to 1.35 x the RFID-only (docs/BENCHMARKS.md).
   double odometry_huber = 0.0;
+  // "joint": > 0, the window's travel scale (true travel over the
+  // odometry's) is a further unknown with the prior N(1, this^2); the
+  // samples after the window are dead-reckoned with its last estimate. Why:
+  // a wheel slip (a wet floor) makes the odometry overstate the travel by a
+  // factor that lasts, which a random walk of 2 cm per sqrt(m) cannot
+  // follow; the phases measure the along-track motion, and so the scale.
+  // 0: off, the default: 0.3 takes corridor_long's fused track from 7.7 to
+  // 1.6 cm and is better or equal on every other case measured but
+  // lab_desks, whose fused track it makes 1.2 % (0.1 mm) worse
+  // (docs/BENCHMARKS.md, "Fused tracking": the wheel's travel scale).
+  double travel_scale_std = 0.0;
+  // The scale is estimated only in a window whose phases ask for it: the
+  // score test at the solution without it (the cost its step saves, a
+  // likelihood ratio with 1 dof) must reach this (10.83: 99.9 %); else
+  // the window is solved as without the option. 0: always estimated.
+  double travel_scale_min_chi2 = 10.83;
   // The RFID tracker's trajectory: "causal" (each sample's pose as it was
   // estimated then: the last segment estimate carried by the odometry) or
   // "smoothed" (fixed-lag: each sample's pose once the window no longer
@@ -118,6 +134,10 @@ struct SegmentEstimate {
   core::Pose2D prediction;
   Eigen::Matrix3d prediction_covariance = Eigen::Matrix3d::Identity();
 
+  // The joint window's travel scale at this segment ([window]
+  // travel_scale_std > 0; else 1) and its std (0 when not estimated).
+  double travel_scale = 1.0, travel_scale_std = 0.0;
+
   core::PoseMeasurement measurement() const { return {t, pose, covariance}; }
 };
 
@@ -128,6 +148,7 @@ struct EstimatorCounts {
   std::size_t global_attempts = 0, global_fixes = 0, lost = 0;
   std::size_t checks = 0, checks_moved = 0;  // global searches on suspicion (suspect()), and those that moved the track
   std::size_t tags_left_out = 0;           // a tag's reads dropped from a fit for their residual
+  std::size_t travel_scaled = 0;           // joint windows solved with their travel scale ([window] travel_scale_std: a slip)
   std::size_t reads_unknown_epc = 0;       // EPCs in no tag list
   std::size_t reads_target = 0;            // target tags' reads (not used for the robot)
   std::size_t reads_unplaced = 0;          // before the first odometry sample, or from a port without a mount
@@ -247,6 +268,7 @@ class SegmentPoseEstimator {
   bool suspected_ = false;       // suspect(): a check is due on the path since suspect_start_
   std::size_t suspect_start_ = 0;
   Eigen::Matrix3d cov_ = Eigen::Matrix3d::Identity();
+  double travel_scale_ = 1.0;  // the last window's travel scale: new samples are dead-reckoned with it
   std::vector<core::TimedPose2D> fixed_path_;
   std::vector<core::TimedPose2D> settled_;  // take_settled()
   EstimatorCounts counts_;

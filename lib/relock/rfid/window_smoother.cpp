@@ -22,28 +22,52 @@ Eigen::Vector3d prior_residual(const core::Pose2D& x, const core::Pose2D& mu) {
 }
 
 // Phase residuals (offsets at their optimum) and, when asked, each read's
-// derivative over its anchor's pose.
-void phase_terms(const WindowProblem& pb, const std::vector<core::Pose2D>& x, std::vector<double>& e,
-                 std::vector<Eigen::Vector3d>* jac) {
+// derivative over its anchor's pose and over the travel scale (the read's
+// offset from its anchor stretches with it).
+void phase_terms(const WindowProblem& pb, const std::vector<core::Pose2D>& x, double scale, std::vector<double>& e,
+                 std::vector<Eigen::Vector3d>* jac, std::vector<double>* jac_scale = nullptr) {
   const std::size_t n = pb.reads.size();
+  const bool scaled = jac_scale || scale != 1.0;  // else the reads as they are (no copies)
   e.resize(n);
   if (jac) jac->resize(n);
+  if (jac_scale) jac_scale->assign(n, 0.0);
   std::vector<AnchorFrame> frames;
   frames.reserve(x.size());
   for (const auto& p : x) frames.emplace_back(p);
-  for (std::size_t i = 0; i < n; ++i) e[i] = phase_residual(pb.reads[i], frames[pb.segment[i]], jac ? &(*jac)[i] : nullptr);
+  for (std::size_t i = 0; i < n; ++i) {
+    const AnchorFrame& f = frames[pb.segment[i]];
+    if (!scaled) {
+      e[i] = phase_residual(pb.reads[i], f, jac ? &(*jac)[i] : nullptr);
+      continue;
+    }
+    PoseFitRead r = pb.reads[i];
+    const Eigen::Vector2d& t = pb.read_travel[i];
+    r.antenna += (scale - 1.0) * t;
+    Eigen::Vector3d d;
+    e[i] = phase_residual(r, f, jac || jac_scale ? &d : nullptr);
+    if (jac) (*jac)[i] = d;
+    // d a_world / d s is the travel turned into the world: the position
+    // gradient (d.x, d.y) along it.
+    if (jac_scale) (*jac_scale)[i] = d.x() * (f.cos_yaw * t.x() - f.sin_yaw * t.y()) + d.y() * (f.sin_yaw * t.x() + f.cos_yaw * t.y());
+  }
   remove_piece_offsets(pb.reads, pb.n_pieces, e);
+}
+
+double scale_prior_cost(const WindowProblem& pb, double scale) {
+  if (!(pb.travel_scale_std > 0)) return 0.0;
+  const double z = (scale - 1.0) / pb.travel_scale_std;
+  return z * z;
 }
 
 }  // namespace
 
-double window_cost(const WindowProblem& pb, const std::vector<core::Pose2D>& x) {
+double window_cost(const WindowProblem& pb, const std::vector<core::Pose2D>& x, double scale) {
   std::vector<double> e;
-  phase_terms(pb, x, e, nullptr);
-  double f = 0.0;
+  phase_terms(pb, x, scale, e, nullptr);
+  double f = scale_prior_cost(pb, scale);
   for (std::size_t i = 0; i < e.size(); ++i) f += pb.piece_weight[pb.reads[i].piece] * e[i] * e[i];
   for (std::size_t j = 1; j < x.size(); ++j) {
-    const Eigen::Vector3d r = odometry_residual(x[j - 1], x[j], pb.odometry[j]);
+    const Eigen::Vector3d r = odometry_residual(x[j - 1], x[j], scale_travel(pb.odometry[j], scale));
     f += huber_cost(r.dot(pb.odometry_information[j] * r), pb.odometry_huber);
   }
   const Eigen::Vector3d r0 = prior_residual(x[0], pb.prior);
@@ -78,68 +102,108 @@ Eigen::Matrix3d odometry_increment_covariance(const std::vector<core::Pose2D>& p
   return P;
 }
 
-WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {
-  const std::size_t M = pb.poses.size(), D = 3 * M;
-  std::vector<core::Pose2D> x = pb.poses;
-  double cost = window_cost(pb, x), lambda = 1e-3;
-  Eigen::MatrixXd H(D, D);
-  Eigen::VectorXd g(D);
-  std::vector<double> e;
-  std::vector<Eigen::Vector3d> jac;
-  const auto linearize = [&]() {
-    H.setZero();
-    g.setZero();
-    phase_terms(pb, x, e, &jac);
-    // Per piece: sum (J_i - m)(J_i - m)^T = sum J_i J_i^T - n m m^T, m the
-    // mean row (dense over the anchors the piece touches).
-    std::vector<Eigen::VectorXd> mean(pb.n_pieces, Eigen::VectorXd::Zero(D));
-    std::vector<std::size_t> count(pb.n_pieces, 0);
-    for (std::size_t i = 0; i < e.size(); ++i) {
-      const int p = pb.reads[i].piece;
-      const double w = pb.piece_weight[p];
-      const int k = 3 * pb.segment[i];
-      H.block<3, 3>(k, k) += w * jac[i] * jac[i].transpose();
-      g.segment<3>(k) += w * jac[i] * e[i];
-      mean[p].segment<3>(k) += jac[i];
-      count[p]++;
+namespace {
+
+// The cost's Gauss-Newton normal equations at (x, scale): H and g over the
+// poses, 3 per anchor, and the travel scale last when `scaled`.
+struct Linearization {
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  std::vector<double> e;  // the phase residuals
+};
+
+void linearize(const WindowProblem& pb, bool scaled, const std::vector<core::Pose2D>& x, double scale, Linearization& L) {
+  const std::size_t M = x.size(), D = 3 * M + (scaled ? 1 : 0), ks = 3 * M;  // ks: the scale's index
+  auto& H = L.H;
+  auto& g = L.g;
+  auto& e = L.e;
+  H.setZero(D, D);
+  g.setZero(D);
+  thread_local std::vector<Eigen::Vector3d> jac;
+  thread_local std::vector<double> e_scale;
+  phase_terms(pb, x, scale, e, &jac, scaled ? &e_scale : nullptr);
+  // Per piece: sum (J_i - m)(J_i - m)^T = sum J_i J_i^T - n m m^T, m the
+  // mean row (dense over the anchors the piece touches, and the scale).
+  std::vector<Eigen::VectorXd> mean(pb.n_pieces, Eigen::VectorXd::Zero(D));
+  std::vector<std::size_t> count(pb.n_pieces, 0);
+  for (std::size_t i = 0; i < e.size(); ++i) {
+    const int p = pb.reads[i].piece;
+    const double w = pb.piece_weight[p];
+    const int k = 3 * pb.segment[i];
+    H.block<3, 3>(k, k) += w * jac[i] * jac[i].transpose();
+    g.segment<3>(k) += w * jac[i] * e[i];
+    mean[p].segment<3>(k) += jac[i];
+    if (scaled) {
+      const double js = e_scale[i];
+      H.block<3, 1>(k, ks) += w * jac[i] * js;
+      H.block<1, 3>(ks, k) += w * js * jac[i].transpose();
+      H(ks, ks) += w * js * js;
+      g(ks) += w * js * e[i];
+      mean[p](ks) += js;
     }
-    for (std::size_t p = 0; p < pb.n_pieces; ++p)
-      if (count[p]) H -= pb.piece_weight[p] / static_cast<double>(count[p]) * mean[p] * mean[p].transpose();
-    for (std::size_t j = 1; j < M; ++j) {
-      const auto &a = x[j - 1], &b = x[j];
-      const Eigen::Vector3d r = odometry_residual(a, b, pb.odometry[j]);
-      const double c = std::cos(a.yaw), s = std::sin(a.yaw), dx = b.x - a.x, dy = b.y - a.y;
-      Eigen::Matrix3d Ja, Jb;
-      Ja << -c, -s, -s * dx + c * dy, s, -c, -c * dx - s * dy, 0, 0, -1;
-      Jb << c, s, 0, -s, c, 0, 0, 0, 1;
-      const Eigen::Matrix3d W = huber_weight(r.dot(pb.odometry_information[j] * r), pb.odometry_huber) * pb.odometry_information[j];
-      const int ka = 3 * static_cast<int>(j - 1), kb = 3 * static_cast<int>(j);
-      H.block<3, 3>(ka, ka) += Ja.transpose() * W * Ja;
-      H.block<3, 3>(kb, kb) += Jb.transpose() * W * Jb;
-      H.block<3, 3>(ka, kb) += Ja.transpose() * W * Jb;
-      H.block<3, 3>(kb, ka) += Jb.transpose() * W * Ja;
-      g.segment<3>(ka) += Ja.transpose() * W * r;
-      g.segment<3>(kb) += Jb.transpose() * W * r;
+    count[p]++;
+  }
+  for (std::size_t p = 0; p < pb.n_pieces; ++p)
+    if (count[p]) H -= pb.piece_weight[p] / static_cast<double>(count[p]) * mean[p] * mean[p].transpose();
+  for (std::size_t j = 1; j < M; ++j) {
+    const auto &a = x[j - 1], &b = x[j];
+    const Eigen::Vector3d r = odometry_residual(a, b, scale_travel(pb.odometry[j], scale));
+    const double c = std::cos(a.yaw), s = std::sin(a.yaw), dx = b.x - a.x, dy = b.y - a.y;
+    Eigen::Matrix3d Ja, Jb;
+    Ja << -c, -s, -s * dx + c * dy, s, -c, -c * dx - s * dy, 0, 0, -1;
+    Jb << c, s, 0, -s, c, 0, 0, 0, 1;
+    const Eigen::Matrix3d W = huber_weight(r.dot(pb.odometry_information[j] * r), pb.odometry_huber) * pb.odometry_information[j];
+    const int ka = 3 * static_cast<int>(j - 1), kb = 3 * static_cast<int>(j);
+    H.block<3, 3>(ka, ka) += Ja.transpose() * W * Ja;
+    H.block<3, 3>(kb, kb) += Jb.transpose() * W * Jb;
+    H.block<3, 3>(ka, kb) += Ja.transpose() * W * Jb;
+    H.block<3, 3>(kb, ka) += Jb.transpose() * W * Ja;
+    g.segment<3>(ka) += Ja.transpose() * W * r;
+    g.segment<3>(kb) += Jb.transpose() * W * r;
+    if (scaled) {
+      // The residual's derivative over the scale: minus the odometry's translation.
+      const Eigen::Vector3d WJs = W * Eigen::Vector3d(-pb.odometry[j].x, -pb.odometry[j].y, 0.0);
+      const Eigen::Vector3d ha = Ja.transpose() * WJs, hb = Jb.transpose() * WJs;
+      H.block<3, 1>(ka, ks) += ha;
+      H.block<3, 1>(kb, ks) += hb;
+      H.block<1, 3>(ks, ka) += ha.transpose();
+      H.block<1, 3>(ks, kb) += hb.transpose();
+      H(ks, ks) += Eigen::Vector3d(-pb.odometry[j].x, -pb.odometry[j].y, 0.0).dot(WJs);
+      g(ks) += WJs.dot(r);
     }
-    H.block<3, 3>(0, 0) += pb.prior_information;
-    g.segment<3>(0) += pb.prior_information * prior_residual(x[0], pb.prior);
-  };
+  }
+  H.block<3, 3>(0, 0) += pb.prior_information;
+  g.segment<3>(0) += pb.prior_information * prior_residual(x[0], pb.prior);
+  if (scaled) {
+    const double q = 1.0 / (pb.travel_scale_std * pb.travel_scale_std);
+    H(ks, ks) += q;
+    g(ks) += q * (scale - 1.0);
+  }
+}
+
+// Levenberg-Marquardt from (x, scale), the scale moving only when
+// `scaled`; leaves L linearized at the solution. Returns the iterations.
+int levenberg_marquardt(const WindowProblem& pb, bool scaled, std::vector<core::Pose2D>& x, double& scale, int max_iterations,
+                        Linearization& L) {
+  const std::size_t M = x.size(), ks = 3 * M;
+  double cost = window_cost(pb, x, scale), lambda = 1e-3;
   int it = 0;
   for (; it < max_iterations; ++it) {
-    linearize();
+    linearize(pb, scaled, x, scale, L);
     bool improved = false;
     for (int tries = 0; tries < 8 && !improved; ++tries) {
-      Eigen::MatrixXd A = H;
-      A.diagonal() += lambda * (H.diagonal().array() + 1e-9).matrix();
-      const Eigen::VectorXd dx = A.ldlt().solve(-g);
+      Eigen::MatrixXd A = L.H;
+      A.diagonal() += lambda * (L.H.diagonal().array() + 1e-9).matrix();
+      const Eigen::VectorXd dx = A.ldlt().solve(-L.g);
       std::vector<core::Pose2D> trial = x;
       for (std::size_t j = 0; j < M; ++j)
         trial[j] = {x[j].x + dx[3 * j], x[j].y + dx[3 * j + 1], core::wrap_to_pi(x[j].yaw + dx[3 * j + 2])};
-      const double c = window_cost(pb, trial);
+      const double trial_scale = scaled ? scale + dx[ks] : scale;
+      const double c = window_cost(pb, trial, trial_scale);
       if (c < cost) {
         improved = true;
         const double gain = cost - c;
-        x = trial, cost = c, lambda = std::max(lambda / 3, 1e-9);
+        x = trial, scale = trial_scale, cost = c, lambda = std::max(lambda / 3, 1e-9);
         if (gain < 1e-10 * (1 + cost) || dx.lpNorm<Eigen::Infinity>() < 1e-7) it = max_iterations;
       } else {
         lambda *= 5;
@@ -147,14 +211,51 @@ WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {
     }
     if (!improved) break;
   }
-  linearize();
+  linearize(pb, scaled, x, scale, L);
+  return it;
+}
+
+}  // namespace
+
+WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {
+  const std::size_t M = pb.poses.size(), P = 3 * M;
+  std::vector<core::Pose2D> x = pb.poses;
+  double scale = 1.0;
+  Linearization L;
   WindowSolution out;
+  out.iterations = levenberg_marquardt(pb, false, x, scale, max_iterations, L);
+  bool scaled = false;
+  if (pb.travel_scale_std > 0) {
+    // The score test of the travel scale at the solution without it: the
+    // cost the scale's Newton step would save with the poses following,
+    // g_s'^2 / S (S the scale's information with the poses marginalized,
+    // its prior included), a likelihood ratio (chi^2, 1 dof). Only a
+    // window whose phases ask for it that strongly (a slip) gets the
+    // unknown; any other keeps its solution without it.
+    Linearization F;
+    linearize(pb, true, x, 1.0, F);
+    const Eigen::LDLT<Eigen::MatrixXd> Hxx(F.H.topLeftCorner(P, P));
+    const Eigen::VectorXd hxs = F.H.topRightCorner(P, 1);
+    const double S = F.H(P, P) - hxs.dot(Hxx.solve(hxs));
+    const double score = F.g(P) - hxs.dot(Hxx.solve(F.g.head(P)));
+    out.travel_scale_chi2 = S > 0 ? score * score / S : 0.0;
+    if (out.travel_scale_chi2 >= pb.travel_scale_min_chi2) {
+      out.iterations += levenberg_marquardt(pb, true, x, scale, max_iterations, L);
+      scaled = true;
+    }
+  }
   out.poses = x;
-  out.iterations = it;
-  out.covariance = H.ldlt().solve(Eigen::MatrixXd::Identity(D, D));
+  // The poses' covariance is their marginal: the scale's uncertainty included.
+  const std::size_t D = P + (scaled ? 1 : 0);
+  const Eigen::MatrixXd full = L.H.ldlt().solve(Eigen::MatrixXd::Identity(D, D));
+  out.covariance = full.topLeftCorner(P, P);
+  if (scaled) {
+    out.travel_scale = scale;
+    out.travel_scale_std = std::sqrt(std::max(0.0, full(P, P)));
+  }
   double ss = 0.0;
-  for (double v : e) ss += v * v;
-  out.rms = e.empty() ? 0.0 : std::sqrt(ss / static_cast<double>(e.size()));
+  for (double v : L.e) ss += v * v;
+  out.rms = L.e.empty() ? 0.0 : std::sqrt(ss / static_cast<double>(L.e.size()));
   return out;
 }
 

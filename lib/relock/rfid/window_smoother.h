@@ -28,6 +28,22 @@ struct WindowProblem {
   // linearly beyond it (Huber): a slip is an outlier of the wheel model,
   // not a random walk to be spread over the window.
   double odometry_huber = 0.0;
+  // > 0: one further unknown, the window's travel scale s (true travel over
+  // the odometry's), with the prior N(1, travel_scale_std^2): every
+  // odometry link's translation and every read's offset from its anchor is
+  // s times the odometry's. A wheel slip (a wet floor: both wheels spin) is
+  // a scale on the travel that lasts, not a random walk; the phases measure
+  // the along-track motion and so the scale, where tags are in view.
+  // 0: no scale unknown (s = 1).
+  double travel_scale_std = 0.0;
+  // The scale is estimated only where the data ask for it: its score test
+  // at the solution without it (the cost its step would save, a
+  // likelihood ratio, chi^2 with 1 dof) must reach this; 0: always.
+  double travel_scale_min_chi2 = 10.83;
+  // Per read (with travel_scale_std > 0): the robot's translation from its
+  // anchor by the odometry, in the anchor's frame (the part of `antenna`
+  // that the scale stretches; the mount's offset does not stretch).
+  std::vector<Eigen::Vector2d> read_travel;
 };
 
 struct WindowSolution {
@@ -35,6 +51,9 @@ struct WindowSolution {
   Eigen::MatrixXd covariance;  // over all poses, 3 per anchor
   double rms = 0.0;            // phase residual, rad
   int iterations = 0;
+  double travel_scale = 1.0;   // the window's travel scale (1 without the unknown)
+  double travel_scale_std = 0.0;  // its marginal std (0 without the unknown)
+  double travel_scale_chi2 = 0.0;  // the score test's statistic (travel_scale_std > 0 in the problem)
 };
 
 /// A differential drive's odometry noise as random walks over the travel,
@@ -63,7 +82,10 @@ Eigen::Matrix3d odometry_increment_covariance(const std::vector<core::Pose2D>& p
 /// centred on their mean: the Schur complement).
 WindowSolution smooth_window(const WindowProblem& problem, int max_iterations = 15);
 
-/// The cost smooth_window minimizes (for tests).
-double window_cost(const WindowProblem& problem, const std::vector<core::Pose2D>& poses);
+/// The cost smooth_window minimizes (for tests), at a travel scale.
+double window_cost(const WindowProblem& problem, const std::vector<core::Pose2D>& poses, double travel_scale = 1.0);
+
+/// A relative pose's translation stretched by a travel scale (its heading kept).
+inline core::Pose2D scale_travel(const core::Pose2D& p, double scale) { return {scale * p.x, scale * p.y, p.yaw}; }
 
 }  // namespace relock::rfid

@@ -193,12 +193,17 @@ TEST(FusedTracker, GarbageRfidDoesNotCaptureTheFilter) {
   EXPECT_LE(o.fused, 1.2 * o.lidar + 0.002) << "rfid " << o.rfid;
 }
 
-// The reference tags surveyed in a frame 1 m off along x (a survey against
-// the wrong corner): the RFID poses are sharp and 1 m from where the scans
-// fit, which lab_desks' end walls tell apart (8 m of range in a 12 m room).
-// The last scan refuses every injection there ([fusion]
-// inject_min_fit_ratio) and the fused track stays with the lidar; without
-// that check the tags' pose gets particles.
+// The reference tags surveyed in a frame 0.6 m off along y (a survey
+// against the wrong corner): the RFID poses are sharp and 0.6 m from where
+// the scans fit, which lab_desks' walls tell apart. The last scan refuses
+// the injections there ([fusion] inject_min_fit_ratio) and the fused track
+// stays with the lidar; without that check the tags' pose gets particles.
+// Without the window's travel scale every injection is refused. With it
+// (the default), a window on a leg along y can take part of the survey's
+// shift as a scale on its travel, and a few of its poses land where the
+// last scan fits (this recording: 2 of 47, the fused track 1.30 cm against
+// the lidar's 1.42 cm): the veto judges each pose by the scan, not by the
+// tags, so those pass; at most one attempt in ten may.
 TEST(FusedTracker, SharpTagPosesWhereTheScanDoesNotFitGetNoParticles) {
   const Recording& r = bundled("lab_desks");
   core::TagMap shifted;
@@ -207,21 +212,31 @@ TEST(FusedTracker, SharpTagPosesWhereTheScanDoesNotFitGetNoParticles) {
     shifted.add(t);
   }
   const core::Pose2D start = r.truth.poses().front().pose;
-  const auto run = [&](double min_fit_ratio) {
+  const auto run = [&](double min_fit_ratio, double travel_scale_std) {
     RfidFusion with_tags;
     with_tags.tags = shifted;
     with_tags.mounts = r.mounts;
     with_tags.fusion.inject_min_fit_ratio = min_fit_ratio;
+    with_tags.rfid.window.travel_scale_std = travel_scale_std;
     ParticleFilterTracker lidar("lidar", r.grid, {}, start);
     ParticleFilterTracker fused("fused", r.grid, {}, start, with_tags);
     for (const auto& e : r.events) lidar.process(e), fused.process(e);
     return std::make_tuple(after_1m(lidar, r.truth), after_1m(fused, r.truth), *fused.fusion_counts());
   };
-  const auto [lidar, fused, counts] = run(FusionOptions{}.inject_min_fit_ratio);
-  EXPECT_GT(counts.refused_by_lidar, 0u);
-  EXPECT_EQ(counts.injected, 0u);
-  EXPECT_LE(fused, 1.2 * lidar + 0.002);
-  const auto [lidar_unchecked, fused_unchecked, unchecked] = run(0.0);
+  const double checked = FusionOptions{}.inject_min_fit_ratio, scale = RfidTrackingOptions{}.window.travel_scale_std;
+  {
+    const auto [lidar, fused, counts] = run(checked, 0.0);
+    EXPECT_GT(counts.refused_by_lidar, 0u);
+    EXPECT_EQ(counts.injected, 0u) << "refused " << counts.refused_by_lidar;
+    EXPECT_LE(fused, 1.2 * lidar + 0.002);
+  }
+  {
+    const auto [lidar, fused, counts] = run(checked, scale);
+    EXPECT_GT(counts.refused_by_lidar, 0u);
+    EXPECT_LE(10 * counts.injected, counts.injected + counts.refused_by_lidar) << "refused " << counts.refused_by_lidar;
+    EXPECT_LE(fused, 1.2 * lidar + 0.002);
+  }
+  const auto [lidar_unchecked, fused_unchecked, unchecked] = run(0.0, scale);
   EXPECT_GT(unchecked.injected, 0u);
   EXPECT_EQ(unchecked.refused_by_lidar, 0u);
 }

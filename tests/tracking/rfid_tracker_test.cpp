@@ -183,9 +183,10 @@ TEST(RfidTracker, SmoothedOutputSettlesEachPoseOnceTheWindowHasPassedIt) {
 // model: a few per run at most).
 TEST(RfidTracker, AWetPatchIsTrackedAsAScaleOnTheTravel) {
   const Recording& r = bundled("corridor_long");
-  RfidTrackingOptions scaled;
+  RfidTrackingOptions scaled, plain_options;
   scaled.window.travel_scale_std = 0.3;
-  const auto plain = track(r, true), t = track(r, true, nullptr, scaled);
+  plain_options.window.travel_scale_std = 0.0;
+  const auto plain = track(r, true, nullptr, plain_options), t = track(r, true, nullptr, scaled);
   std::size_t on_patch = 0, off_patch = 0, off_scaled = 0;
   for (const auto& e : t->estimates()) {
     if (!e.accepted || e.global) continue;

@@ -95,11 +95,13 @@ struct WindowOptions {
   // a wheel slip (a wet floor) makes the odometry overstate the travel by a
   // factor that lasts, which a random walk of 2 cm per sqrt(m) cannot
   // follow; the phases measure the along-track motion, and so the scale.
-  // 0: off, the default: 0.3 takes corridor_long's fused track from 7.7 to
-  // 1.6 cm and is better or equal on every other case measured but
-  // lab_desks, whose fused track it makes 1.2 % (0.1 mm) worse
+  // 0: off. 0.3, the default: a weak prior (a slip of tens of percent is
+  // plausible), the score test below decides where it acts. It takes
+  // corridor_long's fused track from 7.7 to 1.6 cm and is better or equal
+  // on every other case measured but lab_desks, whose fused track it makes
+  // 1.2 % (0.1 mm) worse, within the 0.9 % its filter draws alone move it
   // (docs/BENCHMARKS.md, "Fused tracking": the wheel's travel scale).
-  double travel_scale_std = 0.0;
+  double travel_scale_std = 0.3;
   // The scale is estimated only in a window whose phases ask for it: the
   // score test at the solution without it (the cost its step saves, a
   // likelihood ratio with 1 dof) must reach this (10.83: 99.9 %); else

@@ -851,54 +851,35 @@ Json agreement_json(const Trackers& trackers, double disagree_m, const std::func
 
 }  // namespace
 
-void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb) {
-  const auto t_start = Clock::now();
-  const auto warn = [&](const std::string& w) {
-    if (cb.warning) cb.warning(w);
-  };
-  // Refused before any work when it cannot be written; gone if the run fails.
-  StagedFolder staged(out_dir, "summary.json");
-  const fs::path tmp(staged.path());
-  const Inputs in = read_inputs(o, warn);
-  Trackers trackers = make_trackers(o, in, warn);
-  const Recording rec = track(o, trackers, cb, warn);
-  const double tracking_peak_mb = peak_rss_mb();
-  const core::AntennaMounts& mounts = in.mounts.empty() ? rec.mounts : in.mounts;
-  const rfid::EstimatorCounts* rc = trackers.rfid ? &trackers.rfid->counts() : trackers.fused ? trackers.fused->rfid_counts() : nullptr;
-  if (rc && rc->reads_unknown_epc) warn(std::to_string(rc->reads_unknown_epc) + " reads of EPCs in no tag list (ignored)");
+// The report's figures, independent of each other: drawn at once, their
+// warnings told afterwards in their order.
+void draw_figures(const RunOptions& o, const Trackers& trackers, const Inputs& in, const Recording& rec,
+                  const core::AntennaMounts& mounts, const TagsStage& tag_stage, const fs::path& dir,
+                  const std::function<void(const std::string&)>& warn) {
+  constexpr std::size_t kFigures = 4;
+  std::vector<std::vector<std::string>> figure_warnings(kFigures);
+  core::run_tasks(kFigures, o.execution.threads, [&](std::size_t k) {
+    const auto figure_warn = [&figure_warnings, k](const std::string& w) { figure_warnings[k].push_back(w); };
+    // The longest first (its holographic map, itself on every thread).
+    if (k == 0) draw_tag_figures(tag_stage, rec, mounts, dir, o.execution.threads, figure_warn);
+    if (k == 1) draw_map(trackers, in, dir);
+    if (k == 2) draw_error_plot(trackers, in, dir);
+    if (k == 3) draw_error_cdf(o, tag_stage, dir);
+  });
+  for (const auto& ws : figure_warnings)
+    for (const auto& w : ws) warn(w);
+}
 
-  fs::create_directories(tmp / "trajectories");
-  fs::create_directories(tmp / "images");
+// What each stage cost, for the summary's "timing".
+struct StageTimes {
+  Clock::time_point start;
+  double tags_s = 0.0, report_s = 0.0, tracking_peak_mb = 0.0;
+};
 
-  const Scores scores = score_trackers(trackers, in, tmp, warn);
-  const auto t_tags = Clock::now();
-  const TagsStage tag_stage = localize_tags(o, trackers, in, rec, mounts, tmp, cb, warn);
-  const Json& tags = tag_stage.json;
-  const double tags_s = seconds_since(t_tags);
-  const auto t_report = Clock::now();
-  throw_if_interrupted();
-  if (cb.progress) cb.progress({"report", NAN, 0.0, ""});
-  {
-    // The figures are independent of each other: drawn at once, their
-    // warnings told afterwards in their order.
-    constexpr std::size_t kFigures = 4;
-    std::vector<std::vector<std::string>> figure_warnings(kFigures);
-    core::run_tasks(kFigures, o.execution.threads, [&](std::size_t k) {
-      const auto figure_warn = [&figure_warnings, k](const std::string& w) { figure_warnings[k].push_back(w); };
-      // The longest first (its holographic map, itself on every thread).
-      if (k == 0) draw_tag_figures(tag_stage, rec, mounts, tmp, o.execution.threads, figure_warn);
-      if (k == 1) draw_map(trackers, in, tmp);
-      if (k == 2) draw_error_plot(trackers, in, tmp);
-      if (k == 3) draw_error_cdf(o, tag_stage, tmp);
-    });
-    for (const auto& ws : figure_warnings)
-      for (const auto& w : ws) warn(w);
-  }
-  const double report_s = seconds_since(t_report);
-
+Json timing_json(const StageTimes& t, const Trackers& trackers, const Recording& rec, const TagsStage& tag_stage) {
   const tracking::Tracker* lidar = trackers.find("lidar");
   Json timing;
-  timing["total_s"] = seconds_since(t_start);
+  timing["total_s"] = seconds_since(t.start);
   timing["recording_s"] = number(std::isnan(rec.first_t) ? std::nullopt : std::optional<double>(rec.last_t - rec.first_t));
   timing["scans"] = rec.scans;
   timing["rfid_reads"] = rec.reads.size();
@@ -908,30 +889,28 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   Json stages;
   stages["read_and_track_s"] = rec.seconds;
   for (const auto& tr : trackers.all) stages[tr->name() + "_s"] = tr->report().seconds;
-  stages["tags_s"] = tags_s;
-  stages["report_s"] = report_s;
+  stages["tags_s"] = t.tags_s;
+  stages["report_s"] = t.report_s;
   timing["stages"] = stages;
   if (!tag_stage.correction_timing.empty()) timing["trajectory_correction"] = tag_stage.correction_timing;
   Json memory;
-  memory["peak_after_tracking_mb"] = tracking_peak_mb;
+  memory["peak_after_tracking_mb"] = t.tracking_peak_mb;
   memory["peak_mb"] = peak_rss_mb();
   timing["memory"] = memory;
-  Json summary;
-  summary["trackers"] = scores.trackers;
-  summary["tags"] = tags;
-  summary["timing"] = timing;
-  summary["recording"] = recording_json(rec);
-  summary["agreement"] = agreement_json(trackers, o.trackers.map_agreement_m, warn);
-  write_file_atomically((tmp / "summary.json").string(), [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
-  write_file_atomically((tmp / "metrics.csv").string(), [&](std::ostream& out) { out << scores.metrics_csv; });
-  o.save((tmp / "config.ini").string());
-  write_file_atomically((tmp / "report.md").string(), [&](std::ostream& out) {
+  return timing;
+}
+
+// report.md: the tables of metrics.csv and summary.json, and the figures
+// this run could draw.
+void write_report_md(const RunOptions& o, const Scores& scores, const Json& tags, const Trackers& trackers,
+                     const fs::path& dir) {
+  write_file_atomically((dir / "report.md").string(), [&](std::ostream& out) {
     out << "# relock run\n\nRecording: `" << o.input.rawlog << "`\n\n## Trajectory errors\n\n```\n" << scores.metrics_csv
         << "```\n\n";
     // Only the pictures this run could draw (no map, no ground truth: fewer).
     for (const auto& [file, caption] : {std::pair<const char*, const char*>{"map_trajectories.png", "trajectories"},
                                         {"error_vs_distance.png", "error against distance"}})
-      if (fs::exists(tmp / "images" / file)) out << "![" << caption << "](images/" << file << ")\n\n";
+      if (fs::exists(dir / "images" / file)) out << "![" << caption << "](images/" << file << ")\n\n";
     // Target tags from each trajectory: raw and corrected mean errors, and
     // the leave-one-out on the references (which needs no target truth).
     const auto cm = [](const Json& v) {
@@ -975,14 +954,14 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
       }
       out << "\n";
     }
-    if (fs::exists(tmp / "images" / "tag_error_cdf.png"))
+    if (fs::exists(dir / "images" / "tag_error_cdf.png"))
       out << "![target-tag errors, cumulative](images/tag_error_cdf.png)\n\n";
     for (const auto& tr : trackers.all)
-      if (fs::exists(tmp / "images" / ("tags_" + tr->name() + ".png")))
+      if (fs::exists(dir / "images" / ("tags_" + tr->name() + ".png")))
         out << "![tags from the " << tr->name() << " trajectory](images/tags_" << tr->name() << ".png)\n\n";
     // The phase curves and the holographic score, of the tags drawn.
     std::vector<std::string> figures;
-    for (const auto& f : fs::directory_iterator(tmp / "images")) {
+    for (const auto& f : fs::directory_iterator(dir / "images")) {
       const std::string n = f.path().filename().string();
       if (n.rfind("holographic_", 0) == 0 || n.rfind("phase_", 0) == 0) figures.push_back(n);
     }
@@ -991,6 +970,49 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
     for (const auto& n : figures) out << "![" << n.substr(0, n.size() - 4) << "](images/" << n << ")\n\n";
     out << "Figures: `summary.json`; effective configuration: `config.ini`.\n";
   });
+}
+
+void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb) {
+  const auto t_start = Clock::now();
+  const auto warn = [&](const std::string& w) {
+    if (cb.warning) cb.warning(w);
+  };
+  // Refused before any work when it cannot be written; gone if the run fails.
+  StagedFolder staged(out_dir, "summary.json");
+  const fs::path tmp(staged.path());
+  const Inputs in = read_inputs(o, warn);
+  Trackers trackers = make_trackers(o, in, warn);
+  const Recording rec = track(o, trackers, cb, warn);
+  const double tracking_peak_mb = peak_rss_mb();
+  const core::AntennaMounts& mounts = in.mounts.empty() ? rec.mounts : in.mounts;
+  const rfid::EstimatorCounts* rc = trackers.rfid ? &trackers.rfid->counts() : trackers.fused ? trackers.fused->rfid_counts() : nullptr;
+  if (rc && rc->reads_unknown_epc) warn(std::to_string(rc->reads_unknown_epc) + " reads of EPCs in no tag list (ignored)");
+
+  fs::create_directories(tmp / "trajectories");
+  fs::create_directories(tmp / "images");
+
+  const Scores scores = score_trackers(trackers, in, tmp, warn);
+  const auto t_tags = Clock::now();
+  const TagsStage tag_stage = localize_tags(o, trackers, in, rec, mounts, tmp, cb, warn);
+  const Json& tags = tag_stage.json;
+  const double tags_s = seconds_since(t_tags);
+  const auto t_report = Clock::now();
+  throw_if_interrupted();
+  if (cb.progress) cb.progress({"report", NAN, 0.0, ""});
+  draw_figures(o, trackers, in, rec, mounts, tag_stage, tmp, warn);
+  const double report_s = seconds_since(t_report);
+
+  const Json timing = timing_json({t_start, tags_s, report_s, tracking_peak_mb}, trackers, rec, tag_stage);
+  Json summary;
+  summary["trackers"] = scores.trackers;
+  summary["tags"] = tags;
+  summary["timing"] = timing;
+  summary["recording"] = recording_json(rec);
+  summary["agreement"] = agreement_json(trackers, o.trackers.map_agreement_m, warn);
+  write_file_atomically((tmp / "summary.json").string(), [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
+  write_file_atomically((tmp / "metrics.csv").string(), [&](std::ostream& out) { out << scores.metrics_csv; });
+  o.save((tmp / "config.ini").string());
+  write_report_md(o, scores, tags, trackers, tmp);
   throw_if_interrupted();
   staged.commit();
 }

@@ -265,6 +265,20 @@ TEST(WindowSmoother, AWheelSlipOfKnownFactorIsRecoveredAsTheTravelScale) {
   EXPECT_LE(estimated, 1) << "of 10 windows without a slip (a false alarm is 0.1 % each)";
 }
 
+// The travel scale stretches each read's offset from its anchor: a problem
+// that asks for it without those offsets is refused, not read past its end.
+TEST(WindowSmoother, ATravelScaleWithoutTheReadsTravelIsRefused) {
+  std::vector<core::Pose2D> truth;
+  WindowProblem pb = curve_window(truth);
+  pb.travel_scale_std = 0.3;
+  pb.read_travel.clear();
+  EXPECT_THROW(smooth_window(pb), std::invalid_argument);
+  EXPECT_THROW(window_cost(pb, truth, 1.1), std::invalid_argument);
+  pb.travel_scale_std = 0.0;
+  EXPECT_NO_THROW(smooth_window(pb));
+  EXPECT_NO_THROW(window_cost(pb, truth, 1.0));
+}
+
 // A straight run of N steps of d with heading noise only: the heading
 // error is a random walk, and the sideways error its sum over the steps,
 // each step taken along its mid heading (core::integrate_wheels). In closed

@@ -207,7 +207,9 @@ std::optional<CorrectionResult> correct_drift(const std::vector<rfid::TagResult>
       const auto& ref = out.references[k];
       loo.raw_m += ref.error().norm();
       loo.mean_m += (ref.estimated - predicted[k].mean - ref.surveyed).norm();
-      loo.local_m += (ref.estimated - predicted[k].local - ref.surveyed).norm();
+      const double local = (ref.estimated - predicted[k].local - ref.surveyed).norm();
+      loo.local_m += local;
+      loo.local_by_epc[ref.epc] = local;
       ++loo.n;
     }
     loo.raw_m /= loo.n, loo.mean_m /= loo.n, loo.local_m /= loo.n;

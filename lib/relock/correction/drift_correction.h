@@ -49,6 +49,7 @@ std::optional<ReferenceError> reference_error(const rfid::TagResult& result);
 struct LeaveOneOut {
   std::size_t n = 0;
   double raw_m = 0.0, mean_m = 0.0, local_m = 0.0;  // mean error of the held-out references
+  std::map<std::string, double> local_by_epc;         // each reference's held-out local error, m
 };
 
 /// A reference left out of the correction: its error disagrees with what

@@ -550,13 +550,16 @@ std::optional<HeldOutScore> held_out_score(const RefinedTrajectory& refinement,
   for (const auto& [epc, rms] : refinement.rejected) rejected.insert(epc);
   const Problem all = build(input, shape, reads, mounts, tags, noise, o);
   for (std::size_t fold = 0; fold < score.folds; ++fold) {
-    // Neighbours along the path go to different folds (references in map order).
+    // Every folds-th reference in EPC order goes to one fold.
     std::set<std::string> held = rejected, epcs;
     core::TagMap held_tags;
     for (std::size_t k = fold; k < refs.size(); k += score.folds)
       held.insert(refs[k]), epcs.insert(refs[k]), held_tags.add(*tags.find(refs[k]));
-    // The full refinement's rejections stand (in `held`); no new ones.
-    const RefinedTrajectory without = refine(all, drop_flags(all, held), input, shape, o, &refinement.knots, false);
+    // The full refinement's rejections stand (in `held`); no new ones. Each
+    // fold starts from the input, not from the full solution: that one was
+    // fitted to the held-out references' phases too, and a local solver
+    // started there could stay in the basin they chose.
+    const RefinedTrajectory without = refine(all, drop_flags(all, held), input, shape, o, nullptr, false);
     if (!without.refined) continue;
     std::vector<core::RfidRead> held_reads;
     for (const auto& r : reads)
@@ -567,6 +570,7 @@ std::optional<HeldOutScore> held_out_score(const RefinedTrajectory& refinement,
       if (!e || raw == raw_error.end()) continue;
       score.raw_m += raw->second.norm();
       score.refined_m += e->error().norm();
+      score.refined_by_epc[r.tag.epc] = e->error().norm();
       ++score.n;
     }
   }
@@ -634,13 +638,25 @@ TrajectoryCorrection correct_trajectory(const CorrectionResult& drift, const cor
     // score on the references: the one that predicts them better.
     std::ostringstream why;
     why << std::setprecision(3);
-    if (!out.held_out || !drift.leave_one_out) {
-      why << "no held-out score to choose by (fewer than 2 references held out)";
-    } else if (out.held_out->refined_m < drift.leave_one_out->local_m) {
+    // Both over the same references: those the held-out refits located and
+    // the local correction's leave-one-out scored.
+    double refined = 0.0, local = 0.0;
+    std::size_t both = 0;
+    if (out.held_out && drift.leave_one_out)
+      for (const auto& [epc, e] : out.held_out->refined_by_epc)
+        if (const auto it = drift.leave_one_out->local_by_epc.find(epc); it != drift.leave_one_out->local_by_epc.end())
+          refined += e, local += it->second, ++both;
+    if (both) out.held_out->local_m = local / static_cast<double>(both);
+    if (!out.held_out) {
+      why << "no held-out score to choose by (no reference located from a refinement without it)";
+    } else if (!drift.leave_one_out || both == 0) {
+      why << "no reference scored by both the held-out refinement and the local correction's leave-one-out";
+    } else if (refined < local) {
       out.used = true;
     } else {
-      why << "held out, the refined path's references are " << out.held_out->refined_m
-          << " m from their surveys, the local correction's " << drift.leave_one_out->local_m << " m";
+      why << "held out, the refined path's references are " << refined / static_cast<double>(both)
+          << " m from their surveys, the local correction's " << local / static_cast<double>(both) << " m (" << both
+          << " references scored by both)";
     }
     out.reason = why.str();
   } else {

@@ -1,11 +1,14 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstddef>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "relock/core/antenna.h"
@@ -92,6 +95,11 @@ struct HeldOutScore {
   std::size_t n = 0, folds = 0;
   double raw_m = 0.0;      // the same references localized from the input trajectory
   double refined_m = 0.0;  // from the refinements without them
+  std::map<std::string, double> refined_by_epc;  // each scored reference's error, m
+  // The local correction's leave-one-out over the same references (those
+  // both scored), the figure the refined path is chosen against; NaN when
+  // none is in both.
+  double local_m = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// `refinement` is refine_trajectory's result on the same arguments (its

@@ -444,7 +444,8 @@ Json trajectory_json(const correction::TrajectoryCorrection& tc, const std::vect
   j["prior_std_xy_m"] = r.refined ? Json(r.prior_std_xy) : Json(nullptr);
   if (tc.held_out) {
     j["held_out"] = {{"n", tc.held_out->n}, {"folds", tc.held_out->folds}, {"raw_m", tc.held_out->raw_m},
-                     {"refined_m", tc.held_out->refined_m}};
+                     {"refined_m", tc.held_out->refined_m},
+                     {"local_m", number(tc.held_out->local_m)}};
   } else {
     j["held_out"] = nullptr;
   }

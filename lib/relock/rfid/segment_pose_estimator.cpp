@@ -528,7 +528,14 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
   pb.travel_scale_std = wo_.travel_scale_std;
   pb.travel_scale_min_chi2 = wo_.travel_scale_min_chi2;
   WindowSolution sol = smooth_window(pb);
-  if (sol.travel_scale_std > 0 && sol.rms > 2 * wo_.phase_std) {
+  // A wheel slip makes the robot cover less than its wheels say, or a
+  // little more (a skid), never half or twice as much for a window: a
+  // scale beyond that is a badly conditioned window, and later samples
+  // would be dead-reckoned with it (a negative one backwards).
+  constexpr double kMinPlausibleScale = 0.5, kMaxPlausibleScale = 2.0;
+  const bool implausible_scale =
+      sol.travel_scale_std > 0 && !(sol.travel_scale >= kMinPlausibleScale && sol.travel_scale <= kMaxPlausibleScale);
+  if (implausible_scale || (sol.travel_scale_std > 0 && sol.rms > 2 * wo_.phase_std)) {
     // A slip leaves phases that fit as well as ever once the travel is
     // scaled; an RMS still twice the noise the reads weigh with (hundreds
     // of reads: far beyond chance) is something else (a kidnap, a moved

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace relock::rfid {
 namespace {
@@ -68,6 +69,8 @@ Eigen::Vector3d odometry_link_residual(const core::Pose2D& a, const core::Pose2D
 }
 
 double window_cost(const WindowProblem& pb, const std::vector<core::Pose2D>& x, double scale) {
+  if (scale != 1.0 && pb.read_travel.size() != pb.reads.size())
+    throw std::invalid_argument("window_cost: a travel scale needs every read's travel from its anchor (read_travel)");
   std::vector<double> e;
   phase_terms(pb, x, scale, e, nullptr);
   double f = scale_prior_cost(pb, scale);
@@ -220,6 +223,8 @@ int levenberg_marquardt(const WindowProblem& pb, bool scaled, std::vector<core::
 }  // namespace
 
 WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {
+  if (pb.travel_scale_std > 0 && pb.read_travel.size() != pb.reads.size())
+    throw std::invalid_argument("smooth_window: the travel scale needs every read's travel from its anchor (read_travel)");
   const std::size_t M = pb.poses.size(), P = 3 * M;
   std::vector<core::Pose2D> x = pb.poses;
   double scale = 1.0;

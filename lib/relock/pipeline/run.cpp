@@ -452,6 +452,13 @@ Json trajectory_json(const correction::TrajectoryCorrection& tc, const std::vect
   return j;
 }
 
+// The correction whose estimates a trajectory's corrected figures show:
+// the configured one, but the local one where method = trajectory did not
+// use its refined path (corrected.trajectory.reason says why).
+std::string applied_correction(const std::string& method, const correction::CorrectionResult* corr) {
+  return method == "trajectory" && !(corr && corr->refined()) ? "local" : method;
+}
+
 // One trajectory's tags on the map: true positions, estimates with an
 // error line from the truth, and the corrected estimates.
 void draw_tags(const std::shared_ptr<mrpt::maps::COccupancyGridMap2D>& grid, const tracking::Tracker& tr,
@@ -459,7 +466,8 @@ void draw_tags(const std::shared_ptr<mrpt::maps::COccupancyGridMap2D>& grid, con
                const std::string& method, const fs::path& file) {
   if (!grid) return;
   report::MapCanvas canvas(*grid);
-  canvas.title("relock run: tags from the " + tr.name() + " trajectory, before and after " + method + " correction");
+  const std::string applied = applied_correction(method, corr ? &*corr : nullptr);
+  canvas.title("relock run: tags from the " + tr.name() + " trajectory, before and after " + applied + " correction");
   canvas.path(tr.trajectory(), tracker_color(tr.name()), 1);
   const report::Color ref{200, 30, 30}, target{30, 150, 60}, est{20, 20, 20}, corrected{230, 120, 0}, err{220, 0, 0},
       refined{140, 80, 20};  // brown: no tracker's colour, not the estimates' black
@@ -480,7 +488,7 @@ void draw_tags(const std::shared_ptr<mrpt::maps::COccupancyGridMap2D>& grid, con
   legend.insert(legend.end(), {{"reference tag", ref},
                                {"target tag (true)", target},
                                {"target estimate", est},
-                               {"after " + method + " correction", corrected},
+                               {"after " + applied + " correction", corrected},
                                {"error (true to estimate)", err}});
   canvas.legend(legend);
   canvas.save_png(file.string());
@@ -491,6 +499,7 @@ struct TrackerTags {
   const tracking::Tracker* tracker = nullptr;
   std::vector<rfid::TagResult> results;
   std::vector<double> errors, corrected_errors;  // of the located targets with a known position
+  std::string corrected_by;                      // the correction corrected_errors are of
 };
 
 struct TagsStage {
@@ -643,7 +652,8 @@ TagsStage localize_tags(const RunOptions& o, const Trackers& trackers, const Inp
       j["corrected"] = nullptr;
     }
     tags_json[tr->name()] = j;
-    stage.per_tracker.push_back({tr, std::move(results), std::move(err), err_configured});
+    stage.per_tracker.push_back({tr, std::move(results), std::move(err), err_configured,
+                                 applied_correction(o.correction.method, corr ? &*corr : nullptr)});
   }
   return stage;
 }
@@ -737,7 +747,7 @@ void draw_error_cdf(const RunOptions& o, const TagsStage& stage, const fs::path&
     const std::string name = t.tracker->name();
     cdf(t.errors, name, tracker_color(name), report::LineStyle::kSolid);
     if (!t.corrected_errors.empty())
-      cdf(t.corrected_errors, name + ", " + o.correction.method + "-corrected", tracker_color(name), report::LineStyle::kDashed);
+      cdf(t.corrected_errors, name + ", " + t.corrected_by + "-corrected", tracker_color(name), report::LineStyle::kDashed);
   }
   report::PlotAxes axes;
   std::ostringstream title;

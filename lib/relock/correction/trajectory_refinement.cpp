@@ -120,6 +120,22 @@ Pose2D robot_at(const KnotRead& r, const rfid::AnchorFrame& a, const rfid::Ancho
           wrap_small(ayaw + f * wrap_small(byaw - ayaw))};
 }
 
+// The robot at time t placed on the knot interval that holds it (the last
+// one for t at the end): its fraction along it and its pose in both knots'
+// frames by the shape's increments.
+KnotRead place_on_knots(const std::vector<double>& knot_t, const std::vector<Pose2D>& shape_at_knots,
+                        const core::Trajectory& shape, double t) {
+  KnotRead r;
+  const auto up = std::upper_bound(knot_t.begin(), knot_t.end(), t);
+  r.knot = static_cast<int>(std::clamp<std::ptrdiff_t>(up - knot_t.begin() - 1, 0, static_cast<std::ptrdiff_t>(knot_t.size()) - 2));
+  const double ta = knot_t[r.knot], tb = knot_t[r.knot + 1];
+  r.f = std::clamp((t - ta) / (tb - ta), 0.0, 1.0);
+  const Pose2D robot = *shape.interpolate(std::clamp(t, ta, tb));
+  r.from_a = core::relative(robot, shape_at_knots[r.knot]);
+  r.from_b = core::relative(robot, shape_at_knots[r.knot + 1]);
+  return r;
+}
+
 Eigen::Vector3d pose_difference(const Pose2D& x, const Pose2D& mu) {
   return {x.x - mu.x, x.y - mu.y, core::wrap_to_pi(x.yaw - mu.yaw)};
 }
@@ -309,6 +325,7 @@ Problem build(const core::Trajectory& input, const core::Trajectory& shape, cons
               const core::AntennaMounts& mounts, const core::TagMap& tags, const OdometryNoiseModel& noise,
               const RefinementOptions& o) {
   Problem pb;
+  if (input.size() < 2 || shape.size() < 2) return pb;  // no knots: refine_built says why
   pb.t = knot_times(input, shape, o);
   if (pb.t.size() < 2) return pb;
   for (double t : pb.t) pb.input.push_back(*input.interpolate(t)), pb.shape.push_back(*shape.interpolate(t));
@@ -360,14 +377,7 @@ Problem build(const core::Trajectory& input, const core::Trajectory& shape, cons
         f.phase = piece.phase[k];
         f.piece = id;
         f.moves = true;
-        KnotRead at;
-        const auto up = std::upper_bound(pb.t.begin(), pb.t.end(), t);
-        at.knot = static_cast<int>(std::clamp<std::ptrdiff_t>(up - pb.t.begin() - 1, 0, static_cast<std::ptrdiff_t>(pb.t.size()) - 2));
-        const double ta = pb.t[at.knot], tb = pb.t[at.knot + 1];
-        at.f = std::clamp((t - ta) / (tb - ta), 0.0, 1.0);
-        const Pose2D robot = *shape.interpolate(std::clamp(t, ta, tb));
-        at.from_a = core::relative(robot, pb.shape[at.knot]);
-        at.from_b = core::relative(robot, pb.shape[at.knot + 1]);
+        KnotRead at = place_on_knots(pb.t, pb.shape, shape, t);
         at.tag = static_cast<int>(pb.tags.size());
         pb.fit.push_back(f);
         pb.at.push_back(at);
@@ -421,8 +431,7 @@ std::vector<char> drop_flags(const Problem& all, const std::set<std::string>& ex
 // `reject`, a reference that the path refined without it cannot fit (moved
 // after its survey, a wrong survey) is left out too, the worst first.
 RefinedTrajectory refine(const Problem& all, std::vector<char> drop, const core::Trajectory& input,
-                         const core::Trajectory& shape, const RefinementOptions& o,
-                         const std::vector<core::TimedPose2D>* warm_start, bool reject = true) {
+                         const core::Trajectory& shape, const RefinementOptions& o, bool reject = true) {
   RefinedTrajectory out;
   out.trajectory = input;
   if (all.t.size() < 2) {
@@ -441,8 +450,6 @@ RefinedTrajectory refine(const Problem& all, std::vector<char> drop, const core:
     if (x.empty()) {
       x = pb.input;
       out.rms_before = phase_rms(pb, x);
-      if (warm_start && warm_start->size() == pb.t.size())
-        for (std::size_t j = 0; j < x.size(); ++j) x[j] = (*warm_start)[j].pose;
     }
     out.iterations += solve(pb, x);
     if (!reject || pb.tags.size() <= o.min_references) break;
@@ -489,7 +496,6 @@ RefinedTrajectory refine(const Problem& all, std::vector<char> drop, const core:
   out.n_pieces = pb.n_pieces;
   out.n_links_cut = pb.links_cut;
   out.rms_after = phase_rms(pb, x);
-  for (std::size_t j = 0; j < x.size(); ++j) out.knots.push_back({pb.t[j], x[j]});
   // The refined path at the input's times: hung from the knots as the reads
   // were; outside the knots' span, the nearest knot's correction moved along.
   std::vector<core::TimedPose2D> poses;
@@ -499,45 +505,38 @@ RefinedTrajectory refine(const Problem& all, std::vector<char> drop, const core:
       poses.push_back({p.t, core::compose(x[j], core::relative(p.pose, pb.input[j]))});
       continue;
     }
-    const auto up = std::upper_bound(pb.t.begin(), pb.t.end(), p.t);
-    KnotRead r;
-    r.knot = static_cast<int>(std::clamp<std::ptrdiff_t>(up - pb.t.begin() - 1, 0, static_cast<std::ptrdiff_t>(pb.t.size()) - 2));
-    const double ta = pb.t[r.knot], tb = pb.t[r.knot + 1];
-    r.f = std::clamp((p.t - ta) / (tb - ta), 0.0, 1.0);
-    const Pose2D robot = *shape.interpolate(p.t);
-    r.from_a = core::relative(robot, pb.shape[r.knot]);
-    r.from_b = core::relative(robot, pb.shape[r.knot + 1]);
+    const KnotRead r = place_on_knots(pb.t, pb.shape, shape, p.t);
     poses.push_back({p.t, robot_at(r, rfid::AnchorFrame(x[r.knot]), rfid::AnchorFrame(x[r.knot + 1]))});
   }
   out.trajectory = core::Trajectory(std::move(poses));
   return out;
 }
 
-}  // namespace
-
-RefinedTrajectory refine_trajectory(const core::Trajectory& input, const core::Trajectory& shape,
-                                    const std::vector<core::RfidRead>& reads, const core::AntennaMounts& mounts,
-                                    const core::TagMap& tags, const OdometryNoiseModel& noise,
-                                    const RefinementOptions& o, const std::set<std::string>& excluded,
-                                    const std::vector<core::TimedPose2D>* warm_start) {
+// `all` refined without the references in `excluded`.
+RefinedTrajectory refine_built(const Problem& all, const core::Trajectory& input, const core::Trajectory& shape,
+                               const RefinementOptions& o, const std::set<std::string>& excluded) {
   if (input.size() < 2 || shape.size() < 2) {
     RefinedTrajectory out;
     out.trajectory = input;
     out.reason = "a trajectory of fewer than 2 poses";
     return out;
   }
-  const Problem all = build(input, shape, reads, mounts, tags, noise, o);
-  RefinedTrajectory out = refine(all, drop_flags(all, excluded), input, shape, o, warm_start);
+  RefinedTrajectory out = refine(all, drop_flags(all, excluded), input, shape, o);
   out.prior_std_xy = o.prior_std_xy;
   return out;
 }
 
-std::optional<HeldOutScore> held_out_score(const RefinedTrajectory& refinement,
+// The refinement's honest score: its references split into folds, each
+// fold's references localized from a refinement of `all` (the problem
+// `refinement` was solved on) without them, compared with their surveys.
+// `input_results`: the input trajectory's tag results (the raw column).
+// nullopt with fewer than 2 references.
+std::optional<HeldOutScore> held_out_score(const Problem& all, const RefinedTrajectory& refinement,
                                            const std::vector<rfid::TagResult>& input_results,
                                            const core::Trajectory& input, const core::Trajectory& shape,
                                            const std::vector<core::RfidRead>& reads, const core::AntennaMounts& mounts,
-                                           const core::TagMap& tags, const OdometryNoiseModel& noise,
-                                           const RefinementOptions& o, const std::set<std::string>& excluded,
+                                           const core::TagMap& tags, const RefinementOptions& o,
+                                           const std::set<std::string>& excluded,
                                            const rfid::TagLocalizationOptions& localization) {
   const auto& refs = refinement.references;
   if (!refinement.refined || refs.size() < 2) return std::nullopt;
@@ -548,7 +547,6 @@ std::optional<HeldOutScore> held_out_score(const RefinedTrajectory& refinement,
   score.folds = std::min<std::size_t>(o.folds, refs.size());
   std::set<std::string> rejected = excluded;
   for (const auto& [epc, rms] : refinement.rejected) rejected.insert(epc);
-  const Problem all = build(input, shape, reads, mounts, tags, noise, o);
   for (std::size_t fold = 0; fold < score.folds; ++fold) {
     // Every folds-th reference in EPC order goes to one fold.
     std::set<std::string> held = rejected, epcs;
@@ -559,7 +557,7 @@ std::optional<HeldOutScore> held_out_score(const RefinedTrajectory& refinement,
     // fold starts from the input, not from the full solution: that one was
     // fitted to the held-out references' phases too, and a local solver
     // started there could stay in the basin they chose.
-    const RefinedTrajectory without = refine(all, drop_flags(all, held), input, shape, o, nullptr, false);
+    const RefinedTrajectory without = refine(all, drop_flags(all, held), input, shape, o, false);
     if (!without.refined) continue;
     std::vector<core::RfidRead> held_reads;
     for (const auto& r : reads)
@@ -578,6 +576,15 @@ std::optional<HeldOutScore> held_out_score(const RefinedTrajectory& refinement,
   score.raw_m /= static_cast<double>(score.n);
   score.refined_m /= static_cast<double>(score.n);
   return score;
+}
+
+}  // namespace
+
+RefinedTrajectory refine_trajectory(const core::Trajectory& input, const core::Trajectory& shape,
+                                    const std::vector<core::RfidRead>& reads, const core::AntennaMounts& mounts,
+                                    const core::TagMap& tags, const OdometryNoiseModel& noise,
+                                    const RefinementOptions& o, const std::set<std::string>& excluded) {
+  return refine_built(build(input, shape, reads, mounts, tags, noise, o), input, shape, o, excluded);
 }
 
 TrajectoryCorrection correct_trajectory(const CorrectionResult& drift, const core::Trajectory& trajectory,
@@ -613,7 +620,9 @@ TrajectoryCorrection correct_trajectory(const CorrectionResult& drift, const cor
   const auto since = [](std::chrono::steady_clock::time_point t) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   };
-  out.refinement = refine_trajectory(trajectory, shape, reads, mounts, tags, noise, ro, excluded);
+  // One problem for the refinement and its held-out refits.
+  const Problem all = build(trajectory, shape, reads, mounts, tags, noise, ro);
+  out.refinement = refine_built(all, trajectory, shape, ro, excluded);
   out.refine_seconds = since(t0);
   if (out.refinement.refined) {
     const auto t1 = std::chrono::steady_clock::now();
@@ -631,7 +640,7 @@ TrajectoryCorrection correct_trajectory(const CorrectionResult& drift, const cor
       if (r.estimate.status != rfid::TagStatus::kNotLocated) out.corrected[r.tag.epc] = r.estimate.position;
     out.locate_seconds = since(t1);
     const auto t2 = std::chrono::steady_clock::now();
-    out.held_out = held_out_score(out.refinement, results, trajectory, shape, reads, mounts, tags, noise, ro, excluded,
+    out.held_out = held_out_score(all, out.refinement, results, trajectory, shape, reads, mounts, tags, ro, excluded,
                                   localization);
     out.held_out_seconds = since(t2);
     // The refined path against the local correction, each by its honest

@@ -69,7 +69,6 @@ struct RefinedTrajectory {
   double rms_before = 0.0, rms_after = 0.0;  // rad, phase residual of the references' reads
   int iterations = 0;
   double prior_std_xy = 0.0;  // m, the prior toward the input it had
-  std::vector<core::TimedPose2D> knots;  // refined knots (for a warm start)
 };
 
 /// Refines `input` on the reference tags' unwrapped phases: knots every
@@ -80,13 +79,11 @@ struct RefinedTrajectory {
 /// model of rfid/pose_fit) + the odometry increments between knots weighted
 /// by `noise` + a weak prior toward `input`. Levenberg-Marquardt on the
 /// sparse normal equations. References in `excluded` take no part (the
-/// correction's outliers: a tag moved after its survey). `warm_start`
-/// (knots of an earlier refinement of the same input) starts the solve.
+/// correction's outliers: a tag moved after its survey).
 RefinedTrajectory refine_trajectory(const core::Trajectory& input, const core::Trajectory& shape,
                                     const std::vector<core::RfidRead>& reads, const core::AntennaMounts& mounts,
                                     const core::TagMap& tags, const OdometryNoiseModel& noise,
-                                    const RefinementOptions& options, const std::set<std::string>& excluded = {},
-                                    const std::vector<core::TimedPose2D>* warm_start = nullptr);
+                                    const RefinementOptions& options, const std::set<std::string>& excluded = {});
 
 /// The refinement's honest score: the references split into folds, each
 /// fold's references localized from a refinement without them, compared
@@ -101,18 +98,6 @@ struct HeldOutScore {
   // none is in both.
   double local_m = std::numeric_limits<double>::quiet_NaN();
 };
-
-/// `refinement` is refine_trajectory's result on the same arguments (its
-/// references are split; its knots start each fold's solve); `input_results`
-/// the input trajectory's tag results (the raw column). nullopt with fewer
-/// than 2 references.
-std::optional<HeldOutScore> held_out_score(const RefinedTrajectory& refinement,
-                                           const std::vector<rfid::TagResult>& input_results,
-                                           const core::Trajectory& input, const core::Trajectory& shape,
-                                           const std::vector<core::RfidRead>& reads, const core::AntennaMounts& mounts,
-                                           const core::TagMap& tags, const OdometryNoiseModel& noise,
-                                           const RefinementOptions& options, const std::set<std::string>& excluded,
-                                           const rfid::TagLocalizationOptions& localization);
 
 /// The trajectory correction of one trajectory: its refinement, the tags
 /// localized from the refined path, and the held-out score.

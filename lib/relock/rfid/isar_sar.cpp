@@ -382,12 +382,10 @@ std::map<IsarSar::LinkKey, std::complex<double>> IsarSar::references_on(const co
     const core::AntennaMount* m = core::find_antenna(mounts_, r.antenna);
     const auto q = trajectory.interpolate(r.t);
     if (tag < 0 || !m || !q) continue;
-    const double ax = q->x + std::cos(q->yaw) * m->x - std::sin(q->yaw) * m->y;
-    const double ay = q->y + std::sin(q->yaw) * m->x + std::cos(q->yaw) * m->y;
-    const Eigen::Vector3d& p = refs_.position(static_cast<std::size_t>(tag));
-    const double d = std::sqrt((ax - p.x()) * (ax - p.x()) + (ay - p.y()) * (ay - p.y()) + (m->z - p.z()) * (m->z - p.z()));
+    const core::Pose2D a = core::compose(*q, {m->x, m->y, m->yaw});
+    const double d = (Eigen::Vector3d(a.x, a.y, m->z) - refs_.position(static_cast<std::size_t>(tag))).norm();
     const int antenna = static_cast<int>(m - mounts_.data());
-    out[{tag, antenna, r.freq}] += std::polar(1.0, r.phase - 4.0 * M_PI / wavelength(r.freq) * d);
+    out[{tag, antenna, r.freq}] += std::polar(1.0, r.phase - round_trip_phase(d, r.freq));
   }
   return out;
 }

@@ -373,7 +373,7 @@ Problem build(const core::Trajectory& input, const core::Trajectory& shape, cons
         f.antenna = {mount->x, mount->y};
         f.antenna_z = mount->z;
         f.tag = survey;
-        f.wavenumber = 4.0 * M_PI / rfid::wavelength(link.freq);
+        f.wavenumber = rfid::round_trip_wavenumber(link.freq);
         f.phase = piece.phase[k];
         f.piece = id;
         f.moves = true;

@@ -42,7 +42,7 @@ Prepared prepare(const TagReads& reads) {
     p.ax.push_back(s.antenna.x());
     p.ay.push_back(s.antenna.y());
     p.az.push_back(s.antenna.z());
-    p.k.push_back(4.0 * M_PI / wavelength(s.freq));
+    p.k.push_back(round_trip_wavenumber(s.freq));
     p.theta.push_back(s.theta);
     p.link.push_back(s.link);
     p.w.push_back(s.weight);

@@ -178,7 +178,7 @@ void IsarSar::close_step(std::size_t end) {
       for (auto& tr : tracks_) tr.reference.push_back(is_fixed ? fixed->second : std::complex<double>(0.0, 0.0));
       link_fixed_.push_back(is_fixed);
     }
-    reads.push_back({it->second, refs_.index(r.epc), antenna, 4.0 * M_PI / wavelength(r.freq), r.phase, r.t});
+    reads.push_back({it->second, refs_.index(r.epc), antenna, round_trip_wavenumber(r.freq), r.phase, r.t});
     ++reads_count_.used;
   }
   pending_.erase(pending_.begin(), pending_.begin() + static_cast<long>(used));

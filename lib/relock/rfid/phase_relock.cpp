@@ -41,7 +41,7 @@ struct Problem {
     const PhaseSample& s = reads->samples[i];
     sample.push_back(i);
     theta.push_back(th);
-    wavenumber.push_back(4.0 * M_PI / wavelength(s.freq));
+    wavenumber.push_back(round_trip_wavenumber(s.freq));
     weight.push_back(s.weight);
     ax.push_back(s.antenna.x()), ay.push_back(s.antenna.y()), az.push_back(s.antenna.z());
     link.push_back(s.link);
@@ -368,7 +368,7 @@ TagEstimate PhaseReLock::run(const TagReads& reads, std::optional<double> known_
       for (std::size_t i = 0; i < sj.index.size(); ++i) {
         const auto& s = reads.samples[sj.index[i]];
         mean_theta += s.weight * sj.phase[i];
-        mean_model += s.weight * (4.0 * M_PI / wavelength(s.freq) * (s.antenna - best.p).norm() + c[sj.link]);
+        mean_model += s.weight * (round_trip_wavenumber(s.freq) * (s.antenna - best.p).norm() + c[sj.link]);
         n += s.weight;
       }
       const long k0 = std::lround((mean_theta / n - mean_model / n) / (2.0 * M_PI));

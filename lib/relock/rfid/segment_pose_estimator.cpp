@@ -242,7 +242,7 @@ SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std
           }
           f.antenna_z = mounts_[r.antenna].z;
           f.tag = refs_.position(r.reference);
-          f.wavenumber = 4.0 * M_PI / wavelength(r.freq);
+          f.wavenumber = round_trip_wavenumber(r.freq);
           f.phase = phase[j - begin];
           f.piece = piece;
           st.reads.push_back(f);

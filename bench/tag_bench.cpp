@@ -2,8 +2,9 @@
 // accuracy and time of the three methods on the real AdaRF measurements,
 // and the robot-speed study on the simulated corridor_bench run. Prints
 // side-by-side figures; docs/BENCHMARKS.md records them with this command.
+// --standing: only the 10^6 reads of one tag at one position (part of --speed).
 //
-//   relock_tag_bench [--speed] [--adarf DIR] [--corridor RAWLOG_BASE]
+//   relock_tag_bench [--speed] [--standing] [--adarf DIR] [--corridor RAWLOG_BASE]
 //                    [--adarf-raw DIR [--out /tmp/relock_adarf_raw] [--no-variants | --relock-only] [--split D1_test]
 //                                 [--grid-origins]]
 #include <opencv2/core/utility.hpp>
@@ -385,8 +386,7 @@ void adarf_raw(const std::string& root, const fs::path& out, std::size_t n_varia
     for (auto tag : tags.tags()) tag.role = core::TagRole::kReference, as_references.add(tag);
     // The coherent (holographic) score at each estimate, on the compressed
     // reads every method fits: which basin of the same objective it is in.
-    auto compressed = rfid::assemble_tag_reads(reads, traj, ant);
-    for (auto& [epc, r] : compressed) r = rfid::compress_reads(r);
+    const auto compressed = rfid::assemble_compressed_tag_reads(reads, traj, ant);
     auto& split_stats = per_split[ex.split];
     split_stats.resize(n_variants);
     for (std::size_t k = 0; k < n_variants; ++k) {
@@ -566,6 +566,7 @@ int main(int argc, char** argv) {
   };
   const bool all = args.empty();
   if (all || std::find(args.begin(), args.end(), "--speed") != args.end()) speed(), standing();
+  if (std::find(args.begin(), args.end(), "--standing") != args.end()) standing();
   const std::string ad = all ? "../shared/data/adarf" : value("--adarf");
   if (const std::string raw = value("--adarf-raw"); !raw.empty())
     adarf_raw(raw, value("--out").empty() ? fs::temp_directory_path() / "relock_adarf_raw" : fs::path(value("--out")),

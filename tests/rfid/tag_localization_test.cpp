@@ -86,6 +86,70 @@ TEST(CompressReads, AStandingAntennaIsOneBoundedSampleAndTheCircularMeanIsRightA
   EXPECT_LE(w_stand / w_max_moving, 2.0 + 1e-9);
 }
 
+TEST(CompressReads, OnePassGivesWhatPlacingThenCompressingGives) {
+  // Two tags read in interleaved bursts by two ports on two channels, along
+  // a curved path with a stop in it; one port has no mount and one read
+  // lies beyond the trajectory (both dropped). The one-pass path must give
+  // the two-step path's samples exactly, in time order and out of it.
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> phase(0.0, 2.0 * M_PI);
+  const core::AntennaMounts mounts{core::AntennaMount{1, 0.0, 0.2, 0.8, M_PI / 2, 100 * M_PI / 180},
+                                   core::AntennaMount{2, 0.0, -0.2, 0.8, -M_PI / 2, 100 * M_PI / 180}};
+  core::Trajectory traj;
+  for (int i = 0; i <= 400; ++i) {
+    const double t = 0.05 * i, s = std::min(t, 8.0) + std::max(t - 12.0, 0.0);  // stands still 8-12 s
+    traj.push_back({t, {0.1 * s, 0.02 * s * s, 0.04 * s}});
+  }
+  std::vector<core::RfidRead> reads;
+  for (int i = 0; i < 6000; ++i) {
+    const double t = 0.003 * i;
+    const char* epc = (i / 7) % 3 == 0 ? "B" : "A";  // bursts of 7 reads
+    reads.push_back({t, epc, 1 + (i / 3) % 2, phase(rng), -50.0 - (i % 5), i % 4 < 2 ? 866.3e6 : 867.5e6});
+  }
+  reads.push_back({5.0, "A", 3, 1.0, -50, 866.3e6});   // no mount
+  reads.push_back({25.0, "A", 1, 1.0, -50, 866.3e6});  // after the trajectory
+  reads.push_back({26.0, "C", 1, 1.0, -50, 866.3e6});  // a tag with no read placed: there, with no sample
+  std::sort(reads.begin(), reads.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  const auto same = [](const std::map<std::string, TagReads>& a, const std::map<std::string, TagReads>& b) {
+    ASSERT_EQ(a.size(), b.size());
+    for (const auto& [epc, x] : a) {
+      const TagReads& y = b.at(epc);
+      ASSERT_EQ(x.samples.size(), y.samples.size()) << epc;
+      ASSERT_EQ(x.links.size(), y.links.size()) << epc;
+      for (std::size_t i = 0; i < x.samples.size(); ++i) {
+        const PhaseSample &p = x.samples[i], &q = y.samples[i];
+        EXPECT_EQ(p.t, q.t);
+        EXPECT_EQ(p.antenna, q.antenna);
+        EXPECT_EQ(p.boresight, q.boresight);
+        EXPECT_EQ(p.theta, q.theta);
+        EXPECT_EQ(p.freq, q.freq);
+        EXPECT_EQ(p.rssi, q.rssi);
+        EXPECT_EQ(p.link, q.link);
+        EXPECT_EQ(p.travel, q.travel);
+        EXPECT_EQ(p.n_reads, q.n_reads);
+        EXPECT_EQ(p.phase_var, q.phase_var);
+        EXPECT_EQ(p.weight, q.weight);
+        EXPECT_EQ(p.span, q.span);
+      }
+    }
+  };
+  std::map<std::string, TagReads> two_step;
+  std::size_t dropped_two = 0, dropped_one = 0;
+  for (const auto& [epc, r] : assemble_tag_reads(reads, traj, mounts, &dropped_two)) two_step[epc] = compress_reads(r);
+  std::map<std::string, std::size_t> raw;
+  const auto one_pass = assemble_compressed_tag_reads(reads, traj, mounts, {}, &raw, &dropped_one);
+  same(one_pass, two_step);
+  EXPECT_EQ(dropped_one, 3u);
+  EXPECT_EQ(dropped_two, 3u);
+  EXPECT_EQ(raw.at("A") + raw.at("B"), reads.size() - 3);
+  EXPECT_EQ(raw.at("C"), 0u);
+  EXPECT_TRUE(one_pass.at("C").samples.empty());
+  EXPECT_LT(one_pass.at("A").samples.size(), raw.at("A") / 2);  // it did compress (~4 reads per bin here)
+  // Out of time order: the same again.
+  std::reverse(reads.begin(), reads.end());
+  same(assemble_compressed_tag_reads(reads, traj, mounts), two_step);
+}
+
 TEST(TagLocalization, BadInputIsRefusedOrNotLocatedWithItsReason) {
   std::mt19937_64 rng(13);
   const Eigen::Vector3d tag(1.0, 0.8, 0.8);

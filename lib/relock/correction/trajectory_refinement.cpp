@@ -352,8 +352,7 @@ Problem build(const core::Trajectory& input, const core::Trajectory& shape, cons
   // Reads compressed as the tag fits take them (rfid::compress_reads: one
   // sample per lambda / 32 of a link's travel): a slow robot's thousands of
   // reads of one spot are one sample, and the cost grows with the aperture.
-  for (const auto& [epc, raw] : rfid::assemble_tag_reads(kept, input, mounts)) {
-    const rfid::TagReads tr = rfid::compress_reads(raw);
+  for (const auto& [epc, tr] : rfid::assemble_compressed_tag_reads(kept, input, mounts)) {
     const Eigen::Vector3d& survey = refs.position(static_cast<std::size_t>(refs.index(epc)));
     bool used = false;
     for (const auto& piece : rfid::segment_phase(tr, seg)) {

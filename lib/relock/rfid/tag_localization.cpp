@@ -20,14 +20,19 @@ std::vector<TagResult> locate_tags(const std::vector<core::RfidRead>& reads, con
                                    const core::AntennaMounts& mounts, const core::TagMap& tags,
                                    const TagLocalizationOptions& o,
                                    const std::function<void(std::size_t, std::size_t)>& progress) {
-  auto per_tag = assemble_tag_reads(reads, trajectory, mounts);
+  // The placing and compressing pass is timed as a whole and charged to
+  // each tag in proportion to its raw reads.
+  const auto t_assemble = std::chrono::steady_clock::now();
+  std::map<std::string, std::size_t> raw_reads;
+  auto per_tag = o.compress ? assemble_compressed_tag_reads(reads, trajectory, mounts, o.compression, &raw_reads)
+                            : assemble_tag_reads(reads, trajectory, mounts);
   std::map<std::string, double> compress_seconds;
-  if (o.compress)
-    for (auto& [epc, r] : per_tag) {
-      const auto t0 = std::chrono::steady_clock::now();
-      r = compress_reads(r, o.compression);
-      compress_seconds[epc] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    }
+  if (o.compress) {
+    const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_assemble).count();
+    std::size_t n = 0;
+    for (const auto& [epc, k] : raw_reads) n += k;
+    for (const auto& [epc, k] : raw_reads) compress_seconds[epc] = n ? total * static_cast<double>(k) / n : 0.0;
+  }
   std::vector<core::Tag> all = tags.tags();
   for (const auto& [epc, r] : per_tag)
     if (!tags.find(epc)) all.push_back({epc, std::nullopt, std::nullopt, std::nullopt, core::TagRole::kTarget});

@@ -40,7 +40,8 @@ struct TagResult {
 /// `tags`, as a target of unknown position) from the reads and an antenna
 /// trajectory. Tags that were never read are "not located: no reads".
 /// Each tag's reads are compressed first (options.compress), the same for
-/// every method; a tag's `seconds` include that.
+/// every method; a tag's `seconds` include its share of placing and
+/// compressing (by its raw reads).
 /// `progress` (may be empty) gets (done, total).
 std::vector<TagResult> locate_tags(const std::vector<core::RfidRead>& reads, const core::Trajectory& trajectory,
                                    const core::AntennaMounts& mounts, const core::TagMap& tags,

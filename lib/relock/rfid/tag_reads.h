@@ -84,6 +84,18 @@ struct ReadCompressionOptions {
 /// grows with the aperture and not with the read count.
 TagReads compress_reads(const TagReads& reads, const ReadCompressionOptions& options = {});
 
+/// assemble_tag_reads and compress_reads in one pass that keeps no raw
+/// sample (10^6 reads of a tag at a stop need no 110 MB): the same result
+/// as compress_reads of each tag of assemble_tag_reads. Reads not in time
+/// order are assembled and sorted first. `raw_reads` (when given): each
+/// tag's placed raw reads.
+std::map<std::string, TagReads> assemble_compressed_tag_reads(const std::vector<core::RfidRead>& reads,
+                                                              const core::Trajectory& trajectory,
+                                                              const core::AntennaMounts& mounts,
+                                                              const ReadCompressionOptions& options = {},
+                                                              std::map<std::string, std::size_t>* raw_reads = nullptr,
+                                                              std::size_t* dropped = nullptr);
+
 /// Reads a tag's samples stand for (the sum of n_reads).
 std::size_t raw_read_count(const TagReads& reads);
 

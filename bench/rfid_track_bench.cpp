@@ -429,6 +429,9 @@ int run(int argc, char** argv) {
     std::printf("%5u %9.4f %9.4f %9.3f %9.4f %9.3f %8zu %8zu %9.3f %7.3f %7.0f\n", seed, om, em, er ? er->yaw_rmse_deg : NAN, fe, fat,
                 rfid.counts().accepted, rej, seg, gs, real_time);
     for (const auto& [k, v] : rfid.counts().rejected) std::printf("        rejected %zu: %s\n", v, k.c_str());
+    if (o.window.phase_variance != "fixed")
+      std::printf("        phase variance factor at the end %.2f (phase std %.3f rad)\n", rfid.counts().phase_variance_factor,
+                  o.window.phase_std * std::sqrt(rfid.counts().phase_variance_factor));
     if (std::isfinite(om)) odo_err.push_back(om);
     if (std::isfinite(em)) rfid_err.push_back(em);
     if (er) rfid_yaw.push_back(er->yaw_rmse_deg);

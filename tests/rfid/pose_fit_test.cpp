@@ -265,6 +265,58 @@ TEST(WindowSmoother, AWheelSlipOfKnownFactorIsRecoveredAsTheTravelScale) {
   EXPECT_LE(estimated, 1) << "of 10 windows without a slip (a false alarm is 0.1 % each)";
 }
 
+// Variance components, known answer: the window's odometry links, prior and
+// phases noisy exactly as their weights say, except the phases, whose noise
+// is sqrt(f) times what their weight claims. Helmert's equation of the
+// odometry group (phase_variance_factor) recovers f, and so does the
+// phases' own (chi^2 over redundancy): with white noise both see it (with
+// multipath only the odometry's does, docs/DESIGN.md). Tolerance from the
+// redundancy: a group's chi^2 spreads as sqrt(2 r) times its mean over r,
+// so one window's f has the std sqrt(2 r_o) (E[chi2_o] / r_o) / c (2-4
+// here: one window says little, hence the estimator's pooling); the mean
+// of 200 windows must be within 4 of that over sqrt(200). The spread found is
+// what that claims, within a factor 2 (the chi^2's terms are not equally
+// weighted, so the claim is approximate).
+TEST(WindowSmoother, HelmertRecoversAPhaseVarianceFactorFromTheOdometryLinks) {
+  std::vector<core::Pose2D> truth;
+  WindowProblem exact = curve_window(truth);
+  // Odometry as sharp as the phases here (1 mm, 0.18 deg per link), so that
+  // it sees them: the coupling is what the estimate divides by.
+  for (auto& w : exact.odometry_information) w *= 100.0;
+  exact.prior_information *= 100.0;
+  const double weighed_std = 0.1;  // curve_window's piece weights
+  for (const double factor : {1.0, 4.0}) {
+    std::mt19937 rng(23);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    const int draws = 200;
+    double sum_f = 0, sum_f2 = 0, claimed_var = 0, phase_f = 0;
+    for (int k = 0; k < draws; ++k) {
+      WindowProblem pb = exact;
+      const auto noisy = [&](const core::Pose2D& p, const Eigen::Matrix3d& info) {  // info diagonal here
+        return core::Pose2D{p.x + n01(rng) / std::sqrt(info(0, 0)), p.y + n01(rng) / std::sqrt(info(1, 1)),
+                            p.yaw + n01(rng) / std::sqrt(info(2, 2))};
+      };
+      for (std::size_t j = 1; j < truth.size(); ++j) pb.odometry[j] = noisy(exact.odometry[j], exact.odometry_information[j]);
+      pb.prior = noisy(exact.prior, exact.prior_information);
+      for (auto& r : pb.reads) r.phase += std::sqrt(factor) * weighed_std * n01(rng);
+      const WindowSolution s = smooth_window(pb, 30);
+      ASSERT_GT(s.odometry_phase_coupling, 0.0);
+      const double f = phase_variance_factor(s);
+      sum_f += f, sum_f2 += f * f;
+      const double mean_chi2 = s.odometry_redundancy + (factor - 1.0) * s.odometry_phase_coupling;
+      claimed_var += 2.0 * s.odometry_redundancy * std::pow(mean_chi2 / s.odometry_redundancy / s.odometry_phase_coupling, 2) / draws;
+      phase_f += s.phase_chi2 / s.phase_redundancy / draws;
+    }
+    const double mean_f = sum_f / draws, spread = std::sqrt(std::max(sum_f2 / draws - mean_f * mean_f, 0.0));
+    const double claimed = std::sqrt(claimed_var);
+    EXPECT_NEAR(mean_f, factor, 4.0 * claimed / std::sqrt(draws)) << "claimed std per window " << claimed;
+    EXPECT_GT(spread, 0.5 * claimed);
+    EXPECT_LT(spread, 2.0 * claimed);
+    // The phases' own chi^2 per redundancy: ~ 2 n_reads dof, a tight estimate.
+    EXPECT_NEAR(phase_f, factor, 0.1 * factor);
+  }
+}
+
 // The travel scale stretches each read's offset from its anchor: a problem
 // that asks for it without those offsets is refused, not read past its end.
 TEST(WindowSmoother, ATravelScaleWithoutTheReadsTravelIsRefused) {

@@ -71,6 +71,14 @@ void WindowOptions::bind(core::IniSection& s) {
            "true: each phase piece's multipath variance in the joint window is measured from its RSSI's spread "
            "(added to phase_std_rad^2)")
       .add("rssi_noise_db", rssi_noise_db, "RSSI spread that is not multipath (shadowing, reader noise), dB")
+      .add("rssi_multipath_scope", rssi_multipath_scope,
+           "rssi_multipath: piece (each piece its own RSSI's multipath variance) | window (the mean over the window's "
+           "pieces, by their reads, for every piece)")
+      .add("phase_variance", phase_variance,
+           "joint: fixed (the reads weigh with phase_std_rad) | odometry (that variance times a factor estimated from "
+           "the odometry links' residuals, pooled over phase_variance_horizon_m)")
+      .add("phase_variance_horizon_m", phase_variance_horizon_m,
+           "phase_variance = odometry: travel over which the windows' estimates are pooled")
       .add("multipath_correlation_m", multipath_correlation_m,
            "joint: reads closer than this along the path share their multipath error (a piece counts travel / "
            "this independent reads)")
@@ -99,6 +107,11 @@ void WindowOptions::validate(const std::string& source) const {
     throw Error(source + ": [window] refit: '" + refit + "' is not joint, rigid or none");
   core::require_positive(source, "window", "phase_std_rad", phase_std);
   if (!(rssi_noise_db >= 0)) throw Error(source + ": [window] rssi_noise_db must be >= 0");
+  if (rssi_multipath_scope != "piece" && rssi_multipath_scope != "window")
+    throw Error(source + ": [window] rssi_multipath_scope: '" + rssi_multipath_scope + "' is not piece or window");
+  if (phase_variance != "fixed" && phase_variance != "odometry")
+    throw Error(source + ": [window] phase_variance: '" + phase_variance + "' is not fixed or odometry");
+  core::require_positive(source, "window", "phase_variance_horizon_m", phase_variance_horizon_m);
   core::require_positive(source, "window", "multipath_correlation_m", multipath_correlation_m);
   if (odometry_covariance != "propagated" && odometry_covariance != "diagonal")
     throw Error(source + ": [window] odometry_covariance: '" + odometry_covariance + "' is not propagated or diagonal");
@@ -281,7 +294,8 @@ double position_std(const Eigen::Matrix3d& c) {
 }  // namespace
 
 std::vector<double> SegmentPoseEstimator::piece_weights(const std::vector<int>& reads, const std::vector<double>& travel,
-                                                        double correlation_m, const std::vector<double>* multipath) const {
+                                                        double correlation_m, const std::vector<double>* multipath,
+                                                        double variance_factor) const {
   // Reads within correlation_m of each other share their multipath error:
   // a piece counts as travel / correlation_m independent reads. Its phase
   // variance: phase_std^2, plus (the joint window) the multipath variance
@@ -291,7 +305,7 @@ std::vector<double> SegmentPoseEstimator::piece_weights(const std::vector<int>& 
     const double independent = std::max(1.0, std::min<double>(reads[p], travel[p] / correlation_m));
     const double inflation = std::max(1.0, reads[p] / independent);
     const double variance = wo_.phase_std * wo_.phase_std + (multipath ? (*multipath)[p] : 0.0);
-    w[p] = 1.0 / (variance * inflation);
+    w[p] = 1.0 / (variance_factor * variance * inflation);
   }
   return w;
 }
@@ -523,7 +537,13 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
     piece_reads[f.piece]++;
   }
   pb.n_pieces = st.n_pieces;
-  pb.piece_weight = piece_weights(piece_reads, st.travel, wo_.multipath_correlation_m, &st.multipath_variance);
+  std::vector<double> multipath = st.multipath_variance;
+  if (wo_.rssi_multipath && wo_.rssi_multipath_scope == "window") {
+    double reads = 0.0, sum = 0.0;
+    for (std::size_t p = 0; p < st.n_pieces; ++p) reads += piece_reads[p], sum += piece_reads[p] * multipath[p];
+    std::fill(multipath.begin(), multipath.end(), reads > 0 ? sum / reads : 0.0);
+  }
+  pb.piece_weight = piece_weights(piece_reads, st.travel, wo_.multipath_correlation_m, &multipath, phase_variance_factor_);
   pb.odometry_huber = wo_.odometry_huber;
   pb.travel_scale_std = wo_.travel_scale_std;
   pb.travel_scale_min_chi2 = wo_.travel_scale_min_chi2;
@@ -563,6 +583,7 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
     while (anchors_[j] < s) ++j;
     at(s).world = core::compose(sol.poses[j], scale_travel(core::relative(at(s).odometry, at(anchors_[j]).odometry), sol.travel_scale));
   }
+  if (wo_.phase_variance == "odometry") pool_phase_variance(sol, at(newest()).travel);
   for (std::size_t k = 0; k < M; ++k) anchor_cov_[k] = sol.covariance.block<3, 3>(3 * k, 3 * k);
   cov_ = cov;
   travel_scale_ = sol.travel_scale;
@@ -572,6 +593,28 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
   est.travel_scale = sol.travel_scale;
   est.travel_scale_std = sol.travel_scale_std;
   return true;
+}
+
+void SegmentPoseEstimator::pool_phase_variance(const WindowSolution& sol, double travel) {
+  // Helmert's equation of the odometry group, E[chi2_o] = r_o + (f - 1) c,
+  // pooled over windows as sums (each window's f weighs by its coupling c,
+  // the ratio of sums: a window whose odometry hardly sees its phases says
+  // little), scaled by the factor the window was solved with, so that the
+  // pool estimates the factor over phase_std^2 itself. Windows overlap, so
+  // the pool is a running one over the horizon's travel rather than a sum.
+  const double forget = std::exp(-std::max(travel - phase_factor_travel_, 0.0) / wo_.phase_variance_horizon_m);
+  phase_factor_travel_ = travel;
+  phase_factor_num_ *= forget;
+  phase_factor_den_ *= forget;
+  if (sol.odometry_phase_coupling > 0) {
+    phase_factor_num_ += phase_variance_factor_ * (sol.odometry_chi2 - sol.odometry_redundancy + sol.odometry_phase_coupling);
+    phase_factor_den_ += sol.odometry_phase_coupling;
+  }
+  if (!(phase_factor_den_ > 0)) return;
+  // No phase error spreads more than a uniform one: pi / sqrt(3).
+  const double most = std::max(1.0, M_PI * M_PI / 3.0 / (wo_.phase_std * wo_.phase_std));
+  phase_variance_factor_ = std::clamp(phase_factor_num_ / phase_factor_den_, 1.0, most);
+  counts_.phase_variance_factor = phase_variance_factor_;
 }
 
 std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {

@@ -20,6 +20,8 @@
 
 namespace relock::rfid {
 
+struct WindowSolution;
+
 /// [segment]: the segment fit and when to trust it.
 struct SegmentOptions {
   double length_m = 0.15;         // antenna travel per segment
@@ -61,8 +63,33 @@ struct WindowOptions {
   // less rssi_noise_db of RSSI spread that is not multipath.
   // Off by default: on corridor_long it made the RFID-only track 4.4 ->
   // 18 cm and the fused test fail (docs/BENCHMARKS.md); on lab_o it helps.
+  // Since the travel scale it helps corridor_long too (2.58 -> 2.39 cm) but
+  // costs the heading on lab_o and lab_desks (0.03-0.1 deg).
   bool rssi_multipath = false;
   double rssi_noise_db = 2.0;
+  // rssi_multipath: "piece" weighs each piece with its own RSSI's multipath
+  // variance; "window" with the mean over the window's pieces (each by its
+  // reads), for every piece. Why: the reflections are the site's walls'; a
+  // piece shorter than their correlation length sees little of them in its
+  // own RSSI's spread about its mean (on lab_o at rho 0.99 half of the
+  // pieces measure none), yet its phase carries their slope. Off
+  // ("piece") by default: it costs the heading 0.03-0.1 deg on lab_o and
+  // lab_desks (docs/BENCHMARKS.md).
+  std::string rssi_multipath_scope = "piece";
+  // "joint": "fixed" weighs the reads with phase_std (and rssi_multipath);
+  // "odometry" multiplies that variance by a factor estimated from the
+  // odometry links' residuals (Helmert's equation of the odometry group,
+  // rfid::phase_variance_factor), pooled over phase_variance_horizon_m of
+  // travel and bounded to [1, (pi / sqrt(3) / phase_std)^2] (no phase error
+  // spreads more than a uniform one). Why: smooth multipath bends the poses
+  // away from the odometry while the phases' own residuals hide it. But
+  // the odometry links cannot tell that from wheels noisier than [segment]
+  // odometry_std_* says: with the default noise the factor stays 1 on
+  // every case measured, and with lab_o's own it reaches 1.5-6 at rho 0.99
+  // (the hand value is ~35). Off by default (docs/BENCHMARKS.md, "Issue 8,
+  // rho ~ 1 from the data").
+  std::string phase_variance = "fixed";
+  double phase_variance_horizon_m = 5.0;
   // "joint": reads closer than this along the path share their multipath
   // error (a piece counts travel / this independent reads). A reflection's
   // phase turns once per wavelength of path difference: lambda / |u_image -
@@ -151,6 +178,7 @@ struct EstimatorCounts {
   std::size_t checks = 0, checks_moved = 0;  // global searches on suspicion (suspect()), and those that moved the track
   std::size_t tags_left_out = 0;           // a tag's reads dropped from a fit for their residual
   std::size_t travel_scaled = 0;           // joint windows solved with their travel scale ([window] travel_scale_std: a slip)
+  double phase_variance_factor = 1.0;      // [window] phase_variance = odometry: the factor at the end
   std::size_t reads_unknown_epc = 0;       // EPCs in no tag list
   std::size_t reads_target = 0;            // target tags' reads (not used for the robot)
   std::size_t reads_unplaced = 0;          // before the first odometry sample, or from a port without a mount
@@ -235,7 +263,9 @@ class SegmentPoseEstimator {
   void trim();
   bool doubt();
   std::vector<double> piece_weights(const std::vector<int>& reads_per_piece, const std::vector<double>& travel,
-                                    double correlation_m, const std::vector<double>* multipath = nullptr) const;
+                                    double correlation_m, const std::vector<double>* multipath = nullptr,
+                                    double variance_factor = 1.0) const;
+  void pool_phase_variance(const WindowSolution& solution, double travel);
   double multipath_variance(const std::vector<std::size_t>& idx, const std::vector<Eigen::Vector2d>& pos,
                             const std::vector<double>& boresight, std::size_t begin, std::size_t end, int antenna) const;
 
@@ -271,6 +301,11 @@ class SegmentPoseEstimator {
   std::size_t suspect_start_ = 0;
   Eigen::Matrix3d cov_ = Eigen::Matrix3d::Identity();
   double travel_scale_ = 1.0;  // the last window's travel scale: new samples are dead-reckoned with it
+  // [window] phase_variance = odometry: the pooled Helmert sums (forgotten
+  // over the horizon's travel), the travel at the last window, and the
+  // factor the next window's phases weigh with.
+  double phase_factor_num_ = 0.0, phase_factor_den_ = 0.0, phase_factor_travel_ = 0.0;
+  double phase_variance_factor_ = 1.0;
   std::vector<core::TimedPose2D> fixed_path_;
   std::vector<core::TimedPose2D> settled_;  // take_settled()
   EstimatorCounts counts_;

@@ -119,6 +119,12 @@ struct Linearization {
   Eigen::MatrixXd H;
   Eigen::VectorXd g;
   std::vector<double> e;  // the phase residuals
+  // With `groups`: the odometry links' and the priors' (anchor, scale)
+  // parts of H, and the odometry's chi^2 at the IRLS weights (the phases'
+  // part of H is the rest).
+  bool groups = false;
+  Eigen::MatrixXd H_odometry, H_prior;
+  double odometry_chi2 = 0.0;
 };
 
 void linearize(const WindowProblem& pb, bool scaled, const std::vector<core::Pose2D>& x, double scale, Linearization& L) {
@@ -128,6 +134,11 @@ void linearize(const WindowProblem& pb, bool scaled, const std::vector<core::Pos
   auto& e = L.e;
   H.setZero(D, D);
   g.setZero(D);
+  if (L.groups) {
+    L.H_odometry.setZero(D, D);
+    L.H_prior.setZero(D, D);
+    L.odometry_chi2 = 0.0;
+  }
   thread_local std::vector<Eigen::Vector3d> jac;
   thread_local std::vector<double> e_scale;
   phase_terms(pb, x, scale, e, &jac, scaled ? &e_scale : nullptr);
@@ -154,10 +165,12 @@ void linearize(const WindowProblem& pb, bool scaled, const std::vector<core::Pos
   }
   for (std::size_t p = 0; p < pb.n_pieces; ++p)
     if (count[p]) H -= pb.piece_weight[p] / static_cast<double>(count[p]) * mean[p] * mean[p].transpose();
+  const Eigen::MatrixXd H_phase = L.groups ? H : Eigen::MatrixXd();
   for (std::size_t j = 1; j < M; ++j) {
     Eigen::Matrix3d Ja, Jb;
     const Eigen::Vector3d r = odometry_link_residual(x[j - 1], x[j], scale_travel(pb.odometry[j], scale), &Ja, &Jb);
     const Eigen::Matrix3d W = huber_weight(r.dot(pb.odometry_information[j] * r), pb.odometry_huber) * pb.odometry_information[j];
+    if (L.groups) L.odometry_chi2 += r.dot(W * r);
     const int ka = 3 * static_cast<int>(j - 1), kb = 3 * static_cast<int>(j);
     H.block<3, 3>(ka, ka) += Ja.transpose() * W * Ja;
     H.block<3, 3>(kb, kb) += Jb.transpose() * W * Jb;
@@ -177,12 +190,15 @@ void linearize(const WindowProblem& pb, bool scaled, const std::vector<core::Pos
       g(ks) += WJs.dot(r);
     }
   }
+  if (L.groups) L.H_odometry = H - H_phase;
   H.block<3, 3>(0, 0) += pb.prior_information;
   g.segment<3>(0) += pb.prior_information * prior_residual(x[0], pb.prior);
+  if (L.groups) L.H_prior.block<3, 3>(0, 0) = pb.prior_information;
   if (scaled) {
     const double q = 1.0 / (pb.travel_scale_std * pb.travel_scale_std);
     H(ks, ks) += q;
     g(ks) += q * (scale - 1.0);
+    if (L.groups) L.H_prior(ks, ks) = q;
   }
 }
 
@@ -216,7 +232,9 @@ int levenberg_marquardt(const WindowProblem& pb, bool scaled, std::vector<core::
     }
     if (!improved) break;
   }
+  L.groups = true;  // the solution's statistics (smooth_window)
   linearize(pb, scaled, x, scale, L);
+  L.groups = false;
   return it;
 }
 
@@ -263,7 +281,25 @@ WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {
   double ss = 0.0;
   for (double v : L.e) ss += v * v;
   out.rms = L.e.empty() ? 0.0 : std::sqrt(ss / static_cast<double>(L.e.size()));
+  // The groups' chi^2 and redundancy (Helmert): Q H_g's trace is what the
+  // solution took from group g; the phases' part of H is the Schur
+  // complement of their offsets, whose elimination takes one more each.
+  for (std::size_t i = 0; i < L.e.size(); ++i) out.phase_chi2 += pb.piece_weight[pb.reads[i].piece] * L.e[i] * L.e[i];
+  const Eigen::MatrixXd QHo = full * L.H_odometry, QHp = full * (L.H - L.H_odometry - L.H_prior);
+  out.odometry_chi2 = L.odometry_chi2;
+  out.odometry_redundancy = 3.0 * static_cast<double>(M > 0 ? M - 1 : 0) - QHo.trace();
+  std::vector<char> used(pb.n_pieces, 0);
+  for (const auto& r : pb.reads) used[r.piece] = 1;
+  const double offsets = static_cast<double>(std::count(used.begin(), used.end(), 1));
+  out.phase_redundancy = static_cast<double>(L.e.size()) - offsets - QHp.trace();
+  out.odometry_phase_coupling = (QHo * QHp).trace();
+  out.odometry_prior_coupling = (QHo * (full * L.H_prior)).trace();
   return out;
+}
+
+double phase_variance_factor(const WindowSolution& s) {
+  if (!(s.odometry_phase_coupling > 0)) return 1.0;
+  return 1.0 + (s.odometry_chi2 - s.odometry_redundancy) / s.odometry_phase_coupling;
 }
 
 }  // namespace relock::rfid

@@ -54,7 +54,30 @@ struct WindowSolution {
   double travel_scale = 1.0;   // the window's travel scale (1 without the unknown)
   double travel_scale_std = 0.0;  // its marginal std (0 without the unknown)
   double travel_scale_chi2 = 0.0;  // the score test's statistic (travel_scale_std > 0 in the problem)
+  // The two groups' residuals at the solution, for a variance-component
+  // estimate (phase_variance_factor): each group's chi^2 (sum of its terms'
+  // squared Mahalanobis distances at the weights used) and redundancy
+  // (its terms less what the solution took from them: n - tr(H^-1 H_group);
+  // the phases' n less one offset per piece), and how strongly a phase
+  // variance factor moves the odometry's expected chi^2: tr(Q H_o Q H_p).
+  double phase_chi2 = 0.0, phase_redundancy = 0.0;
+  double odometry_chi2 = 0.0, odometry_redundancy = 0.0;
+  double odometry_phase_coupling = 0.0;
+  double odometry_prior_coupling = 0.0;  // tr(Q H_o Q H_prior)
 };
+
+/// Helmert's variance-component equation of the odometry group, solved for
+/// the phases' variance factor (true phase variance over the one the
+/// pieces weighed with) with the odometry's (and the prior's) held at 1:
+/// E[odometry_chi2] = odometry_redundancy + (factor - 1) coupling. Why the
+/// odometry's equation: a smooth multipath error is partly absorbed by the
+/// poses and the piece offsets, so the phases' own residuals understate it
+/// (their equation sees white noise only), while the poses it bends pull
+/// the odometry links beyond what the wheels' stated noise allows. Not
+/// floored or bounded here (a single window's estimate is noisy; the
+/// caller pools and bounds it); 1 where the odometry does not see the
+/// phases (no coupling).
+double phase_variance_factor(const WindowSolution& solution);
 
 /// A differential drive's odometry noise as random walks over the travel,
 /// each a standard deviation per sqrt(m): along the path (the wheels'

@@ -4,6 +4,7 @@
 //
 //   relock_rfid_track_bench SCENARIO.ini [--seeds N] [--set Section.key=value ...]
 //                           [--known-start] [--with-lidar] [--isar] [--run Section.key=value ...] [--trace] [--structure]
+//                           [--bound [--bound-phase-std V]]
 // --set changes the scenario (simulation), --run the tracker's options
 // ([segment], [window], [global_start], [fusion], [isar], [filter]). --with-lidar also runs
 // the lidar-only and the fused particle filters on the scenario's map.
@@ -17,6 +18,11 @@
 // claims; with --isar also where the targets' error comes from (its depth
 // and along-path parts, and targets from hybrids of the ISAR and the true
 // trajectory).
+// --bound also computes, per seed, the posterior Cramer-Rao bound of a
+// causal tracker (eval::causal_pose_bound: the scenario's wheel noise, white
+// phase noise of the scenario's sigma_phase, or --bound-phase-std V) and
+// prints its heading and position std after 1 m (RMS over the poses) beside
+// the RFID track's errors: what the data allow a live track.
 // --trace prints every RFID estimate (time, outcome, error, reason). A
 // scenario with [path] kidnap adds each tracker's time to be back within
 // 0.3 m for good.
@@ -33,6 +39,7 @@
 #include <unistd.h>
 
 #include "relock/core/ini_section.h"
+#include "relock/eval/causal_bound.h"
 #include "relock/eval/statistics.h"
 #include "relock/eval/trajectory_metrics.h"
 #include "relock/io/antennas_ini.h"
@@ -134,7 +141,8 @@ int run(int argc, char** argv) {
   }
   std::string scenario_path = argv[1];
   unsigned seeds = 10;
-  bool known_start = false, with_lidar = false, with_isar = false, trace = false, structure = false;
+  bool known_start = false, with_lidar = false, with_isar = false, trace = false, structure = false, bound = false;
+  double bound_phase_std = NAN;  // NAN: the scenario's sigma_phase
   std::vector<std::string> sets, runs;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -146,6 +154,8 @@ int run(int argc, char** argv) {
     else if (a == "--isar") with_isar = true;
     else if (a == "--trace") trace = true;
     else if (a == "--structure") structure = true;
+    else if (a == "--bound") bound = true;
+    else if (a == "--bound-phase-std" && i + 1 < argc) bound_phase_std = std::stod(argv[++i]);
     else {
       std::fprintf(stderr, "error: unknown argument '%s'\n", a.c_str());
       return 2;
@@ -177,6 +187,7 @@ int run(int argc, char** argv) {
   std::printf("scenario %s, %u seeds, %s start\n", scenario_path.c_str(), seeds, known_start ? "known" : "global");
   std::printf("%5s %9s %9s %9s %9s %9s %8s %8s %9s %7s %7s\n", "seed", "odo_m", "rfid_m", "rfid_yaw", "err_at_1m", "fix_at_m",
               "accept", "reject", "seg_ms", "glob_s", "x_rt");
+  std::vector<double> bound_yaw, bound_xy;  // --bound: RMS std after 1 m, deg and m
   std::vector<double> odo_err, rfid_err, rfid_yaw, rfid_yaw1, fix_err, seg_ms, glob_s, rt, lidar_err, fused_err;
   unsigned lidar_right_2m = 0, fused_right_2m = 0;
   std::vector<double> isar_err, isar_ate, isar_yaw, isar_rt, tags_isar, tags_truth, tags_odo, isar_lr, isar_hr;
@@ -202,6 +213,7 @@ int run(int argc, char** argv) {
     std::unique_ptr<tracking::IsarTracker> isar;
     if (with_isar) isar = std::make_unique<tracking::IsarTracker>(tags, mounts, isar_options, o, start);
     std::vector<core::RfidRead> reads;
+    const bool keep_reads = with_isar || bound;
     if (with_lidar) {
       const auto grid = io::load_occupancy_grid(out.gridmap).grid;
       lidar = std::make_unique<tracking::ParticleFilterTracker>("lidar", grid, filter, start);
@@ -214,10 +226,9 @@ int run(int argc, char** argv) {
       odo.process(e);
       rfid.process(e);
       if (lidar) lidar->process(e), fused->process(e);
-      if (isar) {
-        isar->process(e);
+      if (isar) isar->process(e);
+      if (keep_reads)
         if (const auto* rf = std::get_if<io::RfidEvent>(&e)) reads.insert(reads.end(), rf->reads.begin(), rf->reads.end());
-      }
     }
     rfid.finish();
     if (isar) {
@@ -333,6 +344,24 @@ int run(int argc, char** argv) {
     }
     odo_rmse.push_back(rmse(eo));
     rfid_rmse.push_back(rmse(er));
+    if (bound) {
+      eval::CausalBoundOptions bo;
+      bo.wheel_std = std::max(s.odometry.sigma_left, s.odometry.sigma_right);
+      bo.wheel_base = s.odometry.wheel_base;
+      bo.phase_std = std::isfinite(bound_phase_std) ? bound_phase_std : s.rfid.sigma_phase;
+      bo.max_gap_s = o.segment.max_gap_s;
+      bo.max_gap_m = o.segment.max_gap_m;
+      const auto P = eval::causal_pose_bound(truth, reads, tags, mounts, bo);
+      double sy = 0, sxy = 0;
+      std::size_t n = 0;
+      for (std::size_t i = 0; i < P.size(); ++i)
+        if (travel_at(truth, truth.poses()[i].t) >= 1.0) sy += P[i](2, 2), sxy += P[i](0, 0) + P[i](1, 1), ++n;
+      bound_yaw.push_back(n ? std::sqrt(sy / n) * 180 / M_PI : NAN);
+      bound_xy.push_back(n ? std::sqrt(sxy / n) : NAN);
+      std::printf("        causal bound after 1 m (phase std %.3f rad, white): yaw %.2f deg, position %.2f cm (RMS std); "
+                  "rfid track: yaw RMSE %.2f deg\n", bo.phase_std, bound_yaw.back(), 100 * bound_xy.back(),
+                  yaw_rmse_after_1m(rfid.trajectory(), truth));
+    }
     if (trace)  // each RFID estimate: time, outcome, error against the truth
       for (const auto& est : rfid.estimates()) {
         const auto tp = truth.interpolate(est.t);
@@ -429,6 +458,9 @@ int run(int argc, char** argv) {
     std::printf("%5u %9.4f %9.4f %9.3f %9.4f %9.3f %8zu %8zu %9.3f %7.3f %7.0f\n", seed, om, em, er ? er->yaw_rmse_deg : NAN, fe, fat,
                 rfid.counts().accepted, rej, seg, gs, real_time);
     for (const auto& [k, v] : rfid.counts().rejected) std::printf("        rejected %zu: %s\n", v, k.c_str());
+    if (o.window.output == "filtered")
+      std::printf("        phase filter: %zu reads taken, %zu gated out, %zu restarts from a segment estimate\n",
+                  rfid.filter_reads(), rfid.filter_gated(), rfid.filter_restarts());
     if (std::isfinite(om)) odo_err.push_back(om);
     if (std::isfinite(em)) rfid_err.push_back(em);
     if (er) rfid_yaw.push_back(er->yaw_rmse_deg);
@@ -445,6 +477,9 @@ int run(int argc, char** argv) {
   fs::remove_all(dir);
   std::printf("rfid / odometry mean error after 1 m: %.3f\n", mean(rfid_err) / mean(odo_err));
   std::printf("rfid yaw RMSE after 1 m: %.3f deg (whole run: %.3f deg)\n", mean(rfid_yaw1), mean(rfid_yaw));
+  if (bound)
+    std::printf("causal bound after 1 m: yaw %.3f deg, position %.2f cm (RMS std over the poses, mean over seeds)\n",
+                mean(bound_yaw), 100 * mean(bound_xy));
   if (with_isar)
     std::printf("isar: mean %.4f m, after 1 m %.4f m, yaw %.2f deg; targets from isar %.4f m, truth %.4f m, odometry %.4f m "
                 "(%zu, %zu, %zu seeds); loop's choice: +-%.4f m, +-%.2f deg on average; %.0fx real time\n",

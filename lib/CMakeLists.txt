@@ -35,6 +35,7 @@ add_library(relock STATIC
   relock/correction/drift_correction.cpp
   relock/correction/trajectory_refinement.cpp
   relock/eval/relations.cpp
+  relock/eval/causal_bound.cpp
   relock/eval/statistics.cpp
   relock/eval/trajectory_metrics.cpp
   relock/eval/track_agreement.cpp
@@ -59,6 +60,7 @@ add_library(relock STATIC
   relock/rfid/global_start.cpp
   relock/rfid/holographic.cpp
   relock/rfid/isar_sar.cpp
+  relock/rfid/phase_filter.cpp
   relock/rfid/phase_relock.cpp
   relock/rfid/multipath.cpp
   relock/rfid/pose_fit.cpp

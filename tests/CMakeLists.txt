@@ -20,6 +20,7 @@ add_executable(relock_tests
   sim/simulator_test.cpp
   rfid/phase_relock_test.cpp
   rfid/multipath_test.cpp
+  rfid/phase_filter_test.cpp
   rfid/pose_fit_test.cpp
   rfid/unwrap_test.cpp
   rfid/corridor_bench_test.cpp

@@ -101,6 +101,45 @@ TEST(RfidTracker, LabDesksBeatsOdometryTenfold) {
   }
 }
 
+// [window] output = filtered: a per-read phase filter (rfid::PhaseFilter)
+// carries the pose between the segment estimates instead of the odometry.
+// On lab_desks over seeds 1-10 (docs/BENCHMARKS.md) it took the error after
+// 1 m to 0.22-0.65 of the segment chain's and the heading RMSE to
+// 0.37-0.72 of it, seed by seed; on the bundled recording both must be
+// under 0.8 of the chain's. And causal: each pose is the same whether the
+// recording goes on or stops there.
+TEST(RfidTracker, FilteredOutputIsCausalAndFollowsThePhasesCloserThanTheChain) {
+  const Recording& r = bundled("lab_desks");
+  RfidTrackingOptions filtered;
+  filtered.window.output = "filtered";
+  const auto chain = track(r, true);
+  const auto f = track(r, true, nullptr, filtered);
+  const auto ec = eval::trajectory_errors(chain->trajectory(), r.truth);
+  const auto ef = eval::trajectory_errors(f->trajectory(), r.truth);
+  ASSERT_TRUE(ec && ec->ate_mean_after_1m && ef && ef->ate_mean_after_1m);
+  EXPECT_LT(*ef->ate_mean_after_1m, 0.8 * *ec->ate_mean_after_1m);
+  EXPECT_LT(ef->yaw_rmse_deg, 0.8 * ec->yaw_rmse_deg);
+  EXPECT_GT(f->filter_reads(), 10000u);
+  EXPECT_DOUBLE_EQ(ef->coverage, 1.0);
+  // The segment estimates (the fused filter's input) are the chain's.
+  ASSERT_EQ(f->estimates().size(), chain->estimates().size());
+  for (std::size_t i = 0; i < f->estimates().size(); ++i) EXPECT_EQ(f->estimates()[i].pose.x, chain->estimates()[i].pose.x);
+  // Stopped half way, the track so far is the same.
+  const double t_half = 0.5 * (r.truth.start_time() + r.truth.end_time());
+  RfidTracker part(r.tags, r.mounts, filtered, r.truth.poses().front().pose);
+  for (const auto& e : r.events) {
+    if (const auto* o = std::get_if<io::OdometryEvent>(&e); o && o->sample.t > t_half) break;
+    part.process(e);
+  }
+  const auto& a = part.trajectory().poses();
+  const auto& b = f->trajectory().poses();
+  ASSERT_GT(a.size(), 100u);
+  ASSERT_LE(a.size(), b.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) differ += a[i].t != b[i].t || a[i].pose.x != b[i].pose.x || a[i].pose.yaw != b[i].pose.yaw;
+  EXPECT_EQ(differ, 0u);
+}
+
 // [window] odometry_covariance = propagated: the odometry between anchors
 // weighs by its covariance propagated along the samples, so that the
 // window cannot slide the path sideways without turning it (the sideways

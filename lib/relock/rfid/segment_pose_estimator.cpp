@@ -89,8 +89,9 @@ void WindowOptions::bind(core::IniSection& s) {
            "joint, travel_scale_std > 0: the scale is estimated only where its score test (chi^2, 1 dof: the cost "
            "it saves) reaches this; 0: always")
       .add("output", output,
-           "the rfid tracker's trajectory: causal (each pose as estimated then) | smoothed (fixed-lag: each pose "
-           "once the window no longer moves it)");
+           "the rfid tracker's trajectory: causal (each pose as estimated then) | filtered (causal: a per-read "
+           "phase filter started and kept in check by the segment estimates) | smoothed (fixed-lag: each pose once "
+           "the window no longer moves it)");
 }
 
 void WindowOptions::validate(const std::string& source) const {
@@ -106,8 +107,8 @@ void WindowOptions::validate(const std::string& source) const {
   if (!(odometry_huber >= 0)) throw Error(source + ": [window] odometry_huber must be >= 0");
   if (!(travel_scale_std >= 0)) throw Error(source + ": [window] travel_scale_std must be >= 0");
   if (!(travel_scale_min_chi2 >= 0)) throw Error(source + ": [window] travel_scale_min_chi2 must be >= 0");
-  if (output != "causal" && output != "smoothed")
-    throw Error(source + ": [window] output: '" + output + "' is not causal or smoothed");
+  if (output != "causal" && output != "smoothed" && output != "filtered")
+    throw Error(source + ": [window] output: '" + output + "' is not causal, smoothed or filtered");
 }
 
 // The fit data of a stretch of path: reads grouped per link into gap-free,

@@ -1,10 +1,12 @@
 #pragma once
 
+#include <deque>
 #include <memory>
 #include <optional>
 #include <vector>
 
 #include "relock/core/tag.h"
+#include "relock/rfid/phase_filter.h"
 #include "relock/rfid/segment_pose_estimator.h"
 #include "relock/tracking/tracker.h"
 
@@ -31,8 +33,9 @@ class RfidTracker : public Tracker {
   std::string name() const override { return "rfid"; }
   void process(const io::RawlogEvent& event) override;
   void finish() override;
-  /// [window] output: the causal track, or the fixed-lag smoothed one
-  /// (complete after finish()).
+  /// [window] output: the causal track (the segment estimates carried by the
+  /// odometry, or with `filtered` the per-read phase filter started and kept
+  /// in check by them), or the fixed-lag smoothed one (complete after finish()).
   const core::Trajectory& trajectory() const override { return smoothed_output_ ? smoothed_ : traj_; }
   const core::Trajectory& causal_trajectory() const { return traj_; }
   const core::Trajectory& smoothed_trajectory() const { return smoothed_; }
@@ -40,6 +43,11 @@ class RfidTracker : public Tracker {
 
   const std::vector<rfid::SegmentEstimate>& estimates() const { return estimates_; }
   const rfid::EstimatorCounts& counts() const { return estimator_.counts(); }
+  /// [window] output = filtered: reads the filter took and left out (gate),
+  /// and its restarts from a segment estimate that contradicted it.
+  std::size_t filter_reads() const { return filter_used_; }
+  std::size_t filter_gated() const { return filter_gated_; }
+  std::size_t filter_restarts() const { return filter_restarts_; }
 
  private:
   rfid::SegmentPoseEstimator estimator_;
@@ -49,6 +57,21 @@ class RfidTracker : public Tracker {
   TrackerReport report_;
   std::vector<rfid::SegmentEstimate> estimates_;
   double last_odo_t_ = -1e300;
+
+  // [window] output = filtered: the phase filter, the reads it has yet to
+  // take, and the odometry they are placed on.
+  void filter_step(double t, const core::Pose2D& odometry, const std::optional<rfid::SegmentEstimate>& estimate);
+  bool filtered_output_ = false, filter_live_ = false;
+  rfid::PhaseFilter filter_;
+  rfid::SegmentOptions segment_;
+  rfid::WindowOptions window_;
+  std::vector<std::pair<std::string, Eigen::Vector3d>> references_;  // EPC, position (the filter's link index is the order)
+  core::AntennaMounts mounts_;
+  std::vector<core::RfidRead> filter_reads_;
+  std::deque<core::TimedPose2D> filter_history_;  // odometry samples of the last seconds
+  double filter_scale_ = 1.0;
+  std::size_t filter_used_ = 0, filter_gated_ = 0, filter_restarts_ = 0;
+  unsigned filter_doubts_ = 0;  // segment estimates contradicting the filter, in excess of agreeing ones
 };
 
 }  // namespace relock::tracking

@@ -1,0 +1,101 @@
+#include "relock/rfid/phase_filter.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+namespace relock::rfid {
+
+void PhaseFilter::reset(const core::Pose2D& pose, const Eigen::Matrix3d& covariance) {
+  pose_ = pose;
+  P_ = 0.5 * (covariance + covariance.transpose());
+  pieces_.clear();
+}
+
+void PhaseFilter::predict(const core::Pose2D& step, double var_along, double var_yaw, double var_lateral) {
+  const double ds = std::hypot(step.x, step.y), mid = pose_.yaw + 0.5 * step.yaw;
+  const double c = std::cos(mid), s = std::sin(mid);
+  Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+  F(0, 2) = -ds * s;
+  F(1, 2) = ds * c;
+  // Noise on the travel, the turn (which also turns the step by half) and sideways.
+  Eigen::Matrix3d G;
+  G << c, -0.5 * ds * s, -s, s, 0.5 * ds * c, c, 0, 1, 0;
+  const Eigen::Matrix3d Q = Eigen::Vector3d(var_along, var_yaw, var_lateral).asDiagonal();
+  const Eigen::Index n = P_.rows();
+  P_.topLeftCorner<3, 3>() = (F * P_.topLeftCorner<3, 3>() * F.transpose() + G * Q * G.transpose()).eval();
+  if (n > 3) {
+    P_.topRightCorner(3, n - 3) = (F * P_.topRightCorner(3, n - 3)).eval();
+    P_.bottomLeftCorner(n - 3, 3) = P_.topRightCorner(3, n - 3).transpose();
+  }
+  pose_ = core::compose(pose_, step);
+}
+
+void PhaseFilter::remove(std::map<Key, Piece>::iterator it) {
+  const Eigen::Index slot = it->second.slot, n = P_.rows(), tail = n - 1 - slot;
+  if (tail > 0) {
+    P_.block(slot, 0, tail, n) = P_.block(slot + 1, 0, tail, n).eval();
+    P_.block(0, slot, n, tail) = P_.block(0, slot + 1, n, tail).eval();
+  }
+  P_.conservativeResize(n - 1, n - 1);
+  pieces_.erase(it);
+  for (auto& [key, p] : pieces_)
+    if (p.slot > slot) --p.slot;
+}
+
+void PhaseFilter::drop_stale(double t) {
+  for (auto it = pieces_.begin(); it != pieces_.end();) {
+    auto here = it++;
+    if (t - here->second.t > max_gap_s_) remove(here);
+  }
+}
+
+bool PhaseFilter::update(const PhaseObservation& r, bool measured, double gate_chi2) {
+  const double c = std::cos(pose_.yaw), s = std::sin(pose_.yaw);
+  const Eigen::Vector2d ant(pose_.x + c * r.lever.x() - s * r.lever.y(), pose_.y + s * r.lever.x() + c * r.lever.y());
+  const Eigen::Vector3d d(ant.x() - r.tag_position.x(), ant.y() - r.tag_position.y(), r.antenna_z - r.tag_position.z());
+  const double range = d.norm();
+  // The phase's derivative over the pose: the antenna turns with the heading.
+  const Eigen::Vector2d dant_dyaw(-s * r.lever.x() - c * r.lever.y(), c * r.lever.x() - s * r.lever.y());
+  const Eigen::RowVector3d H(r.wavenumber * d.x() / range, r.wavenumber * d.y() / range,
+                             r.wavenumber * d.head<2>().dot(dant_dyaw) / range);
+  const Key key{r.tag, r.port, r.freq};
+  auto it = pieces_.find(key);
+  if (it != pieces_.end() && (r.t - it->second.t > max_gap_s_ || (ant - it->second.where).norm() > max_gap_m_)) {
+    remove(it);
+    it = pieces_.end();
+  }
+  const Eigen::Index n = P_.rows();
+  if (it == pieces_.end()) {
+    // A new piece: its first read fixes its offset (phase - prediction)
+    // and says nothing of the pose.
+    P_.conservativeResize(n + 1, n + 1);
+    const Eigen::RowVectorXd cross = -H * P_.topRows(3).leftCols(n);
+    P_.block(n, 0, 1, n) = cross;
+    P_.block(0, n, n, 1) = cross.transpose();
+    P_(n, n) = (H * P_.topLeftCorner<3, 3>() * H.transpose())(0, 0) + r.variance;
+    pieces_[key] = {n, r.t, ant, r.phase - r.wavenumber * range};
+    return true;
+  }
+  Piece& p = it->second;
+  const double moved = (ant - p.where).norm();
+  const double variance = correlation_m_ > 0 ? r.variance * std::max(1.0, correlation_m_ / std::max(moved, 1e-6)) : r.variance;
+  const Eigen::VectorXd PH = P_.leftCols(3) * H.transpose() + P_.col(p.slot);
+  const double S = H * PH.head<3>() + PH(p.slot) + variance;
+  double innovation = 0.0;
+  if (measured) {
+    innovation = std::remainder(r.phase - r.wavenumber * range - p.offset, 2 * M_PI);
+    if (gate_chi2 > 0 && innovation * innovation > gate_chi2 * S) return false;
+  }
+  p.t = r.t;
+  p.where = ant;
+  if (measured) {
+    const Eigen::VectorXd dx = PH * (innovation / S);
+    pose_ = {pose_.x + dx(0), pose_.y + dx(1), core::wrap_to_pi(pose_.yaw + dx(2))};
+    for (auto& [k, q] : pieces_) q.offset += dx(q.slot);
+  }
+  P_ -= PH * PH.transpose() / S;
+  return true;
+}
+
+}  // namespace relock::rfid

@@ -1,0 +1,79 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <map>
+#include <optional>
+#include <tuple>
+
+#include "relock/core/pose.h"
+
+namespace relock::rfid {
+
+/// One reference-tag read as the phase filter takes it.
+struct PhaseObservation {
+  std::size_t tag = 0;       // the link: tag, antenna port, channel
+  int port = 1;
+  double freq = 0.0;
+  double t = 0.0;
+  // The antenna in the frame of the filter's current pose (the read's own
+  // pose by the odometry from it, then the mount), and its height.
+  Eigen::Vector2d lever = Eigen::Vector2d::Zero();
+  double antenna_z = 0.0;
+  Eigen::Vector3d tag_position = Eigen::Vector3d::Zero();
+  double wavenumber = 0.0;   // round trip, rad per m
+  double phase = 0.0;        // rad, wrapped
+  double variance = 0.01;    // rad^2
+};
+
+/// The causal per-read filter over the robot's pose and one phase offset per
+/// gap-free piece of a link: odometry steps between reads, each read an
+/// update (extended Kalman filter; the offsets enter with the first read of
+/// their piece, which fixes them, and leave once their gap has passed).
+/// Why: the segment estimator's newest pose rests on a rigid, odometry-shaped
+/// segment and its window; a filter that updates the pose with every read
+/// keeps what the phases say about the motion's direction as it happens
+/// (docs/DESIGN.md, "RFID tracking": the causal bound).
+class PhaseFilter {
+ public:
+  /// Pieces split as the segment estimator splits them (`max_gap_s`,
+  /// `max_gap_m`); reads of a piece closer than `correlation_m` of antenna
+  /// travel share their multipath error, so each weighs as the fraction of
+  /// an independent read its travel since the last one is (0: white).
+  PhaseFilter(double max_gap_s, double max_gap_m, double correlation_m = 0.0)
+      : max_gap_s_(max_gap_s), max_gap_m_(max_gap_m), correlation_m_(correlation_m) {}
+
+  void reset(const core::Pose2D& pose, const Eigen::Matrix3d& covariance);
+  /// One odometry step (its increment in the robot's frame, taken along the
+  /// mid heading) with the variances of its travel, turn and sideways slip.
+  void predict(const core::Pose2D& step, double var_along, double var_yaw, double var_lateral = 0.0);
+  /// One read. `measured` false: the covariance only (a bound linearized at
+  /// `pose()`). Returns false when the innovation fails `gate_chi2` (> 0;
+  /// the read is then left out).
+  bool update(const PhaseObservation& read, bool measured = true, double gate_chi2 = 0.0);
+  /// Offsets whose piece cannot continue at time t (their gap has passed) leave the state.
+  void drop_stale(double t);
+  /// Moves the pose (the bound: to the truth); the covariance stays.
+  void set_pose(const core::Pose2D& pose) { pose_ = pose; }
+
+  const core::Pose2D& pose() const { return pose_; }
+  Eigen::Matrix3d covariance() const { return P_.topLeftCorner<3, 3>(); }
+  std::size_t pieces() const { return pieces_.size(); }
+
+ private:
+  struct Piece {
+    Eigen::Index slot;
+    double t;
+    Eigen::Vector2d where;  // the antenna in the world at its last read
+    double offset;
+  };
+  using Key = std::tuple<std::size_t, int, double>;
+  void remove(std::map<Key, Piece>::iterator it);
+
+  double max_gap_s_, max_gap_m_, correlation_m_;
+  core::Pose2D pose_;
+  Eigen::MatrixXd P_ = Eigen::Matrix3d::Identity();
+  std::map<Key, Piece> pieces_;
+};
+
+}  // namespace relock::rfid

@@ -1,0 +1,133 @@
+// The per-read phase filter: its odometry step against the propagated
+// covariance (itself pinned by a Monte Carlo of the wheels), and on a
+// synthetic noisy run, an error as large as it claims.
+#include "relock/rfid/phase_filter.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "relock/core/odometry.h"
+#include "relock/core/trajectory.h"
+#include "relock/eval/causal_bound.h"
+#include "relock/rfid/phase_model.h"
+#include "relock/rfid/window_smoother.h"
+
+namespace relock::rfid {
+namespace {
+
+constexpr double kBase = 0.35, kWheel = 0.002, kStep = 0.01, kCurvature = 0.6;  // m, m per wheel per step, m, 1/m
+
+core::Pose2D drive(const core::Pose2D& p, double noise_left = 0.0, double noise_right = 0.0) {
+  return core::integrate_wheels(p, kStep - kCurvature * kStep * kBase / 2 + noise_left,
+                                kStep + kCurvature * kStep * kBase / 2 + noise_right, kBase);
+}
+
+// Without reads the filter is dead reckoning: its covariance must be the
+// odometry's propagated one (rfid::odometry_increment_covariance, which
+// tests/rfid/pose_fit_test.cpp checks against the sampled wheels), turned
+// into the world. The two differ in the order of the step's turn (kappa d
+// = 0.006 rad): the filter takes the travel's noise along the step's mid
+// heading, the propagation along the heading it starts from.
+TEST(PhaseFilter, WithoutReadsItsCovarianceIsTheOdometrysPropagated) {
+  std::vector<core::Pose2D> path{{1.0, 2.0, 0.3}};
+  std::vector<double> travel{0.0};
+  PhaseFilter f(0.5, 0.04);
+  f.reset(path.front(), Eigen::Matrix3d::Zero());
+  const double var_along = kWheel * kWheel / 2, var_yaw = 2 * kWheel * kWheel / (kBase * kBase);
+  for (int k = 1; k <= 30; ++k) {
+    path.push_back(drive(path.back()));
+    travel.push_back(kStep);
+    f.predict(core::relative(path.back(), path[path.size() - 2]), var_along, var_yaw);
+  }
+  OdometryNoise noise;
+  noise.along = std::sqrt(var_along / kStep);
+  noise.yaw = std::sqrt(var_yaw / kStep);
+  noise.lateral = 0.0;
+  const Eigen::Matrix3d local = odometry_increment_covariance(path, travel, noise);
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  R.topLeftCorner<2, 2>() << std::cos(0.3), -std::sin(0.3), std::sin(0.3), std::cos(0.3);
+  const Eigen::Matrix3d world = R * local * R.transpose();
+  const double first_order = kCurvature * kStep * world.norm();
+  EXPECT_LT((f.covariance() - world).norm(), first_order);
+  EXPECT_LT(std::hypot(f.pose().x - path.back().x, f.pose().y - path.back().y), 1e-12);
+  // The bound without reads is the same dead reckoning.
+  std::vector<core::TimedPose2D> timed;
+  for (std::size_t k = 0; k < path.size(); ++k) timed.push_back({0.05 * k, path[k]});
+  eval::CausalBoundOptions bo;
+  bo.wheel_std = kWheel;
+  bo.wheel_base = kBase;
+  bo.initial_std_xy = 0.0;
+  bo.initial_std_yaw = 0.0;
+  const auto bound = eval::causal_pose_bound(core::Trajectory(timed), {}, core::TagMap{}, {}, bo);
+  EXPECT_LT((bound.back() - f.covariance()).norm(), 1e-12 * world.norm());
+}
+
+// A robot on a curve (0.6 / m) with the simulator's wheel noise (2 mm per
+// wheel per 1 cm step: 4.6 deg / sqrt(m)), six reference tags read by two
+// side antennas every step with white phase noise of 0.1 rad, each link
+// its own unknown offset. The filter starts at a draw from its initial
+// covariance. Over 40 runs its pose error at the end must be what its
+// covariance claims: the mean of e' P^-1 e is 3 (chi^2, 3 dof) within 4
+// of its standard errors (sqrt(6 / 40)), the heading's RMS error its
+// claimed std within 3 standard errors of an RMS over 40 draws
+// (1 / sqrt(2 * 40)); and the claimed heading std is well under the
+// 4.6 deg / sqrt(2 m) = 3.3 deg the odometry alone would leave.
+TEST(PhaseFilter, ANoisyRunIsTrackedAsCloselyAsItsCovarianceClaims) {
+  const std::vector<Eigen::Vector3d> tags{{0.0, -1.0, 0.5}, {2.0, -1.2, 0.5}, {3.5, 0.5, 0.5},
+                                          {3.0, 3.0, 0.5},  {0.5, 3.5, 0.5},  {-1.5, 1.0, 0.5}};
+  const std::vector<Eigen::Vector2d> mounts{{0.0, 0.2}, {0.0, -0.2}};
+  const double sigma = 0.1, freq = 866.9e6, kw = round_trip_wavenumber(freq);
+  const int steps = 200, runs = 40;
+  const double init_xy = 0.01, init_yaw = 1.0 * M_PI / 180;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> uniform(0.0, 2 * M_PI);
+  double nees = 0.0, yaw2 = 0.0, claimed_yaw2 = 0.0;
+  for (int run = 0; run < runs; ++run) {
+    std::vector<double> offset;
+    for (std::size_t i = 0; i < tags.size() * mounts.size(); ++i) offset.push_back(uniform(rng));
+    core::Pose2D truth{0.5, 0.0, 0.4};
+    PhaseFilter f(0.5, 0.04);
+    f.reset({truth.x + init_xy * gauss(rng), truth.y + init_xy * gauss(rng), truth.yaw + init_yaw * gauss(rng)},
+            Eigen::Vector3d(init_xy * init_xy, init_xy * init_xy, init_yaw * init_yaw).asDiagonal());
+    for (int k = 1; k <= steps; ++k) {
+      const double nl = kWheel * gauss(rng), nr = kWheel * gauss(rng);
+      const core::Pose2D next = drive(truth);
+      // The odometry: the wheels as they turned, with their noise.
+      const core::Pose2D odo = core::relative(drive(truth, nl, nr), truth);
+      truth = next;
+      f.predict(odo, kWheel * kWheel / 2, 2 * kWheel * kWheel / (kBase * kBase));
+      for (std::size_t a = 0; a < mounts.size(); ++a)
+        for (std::size_t i = 0; i < tags.size(); ++i) {
+          const double c = std::cos(truth.yaw), s = std::sin(truth.yaw);
+          const Eigen::Vector2d ant(truth.x + c * mounts[a].x() - s * mounts[a].y(), truth.y + s * mounts[a].x() + c * mounts[a].y());
+          PhaseObservation r;
+          r.tag = i;
+          r.port = static_cast<int>(a) + 1;
+          r.freq = freq;
+          r.t = 0.05 * k;
+          r.lever = mounts[a];
+          r.antenna_z = 0.5;
+          r.tag_position = tags[i];
+          r.wavenumber = kw;
+          r.variance = sigma * sigma;
+          r.phase = wrap_phase(kw * (ant - tags[i].head<2>()).norm() + offset[a * tags.size() + i] + sigma * gauss(rng));
+          f.update(r);
+        }
+    }
+    const Eigen::Vector3d e(f.pose().x - truth.x, f.pose().y - truth.y, core::wrap_to_pi(f.pose().yaw - truth.yaw));
+    nees += e.dot(f.covariance().ldlt().solve(e)) / runs;
+    yaw2 += e.z() * e.z() / runs;
+    claimed_yaw2 += f.covariance()(2, 2) / runs;
+  }
+  EXPECT_NEAR(nees, 3.0, 4 * std::sqrt(6.0 / runs));
+  EXPECT_NEAR(std::sqrt(yaw2 / claimed_yaw2), 1.0, 3 / std::sqrt(2.0 * runs));
+  EXPECT_LT(std::sqrt(claimed_yaw2) * 180 / M_PI, 1.5);
+}
+
+}  // namespace
+}  // namespace relock::rfid

@@ -69,19 +69,21 @@ TEST(PhaseFilter, WithoutReadsItsCovarianceIsTheOdometrysPropagated) {
 // A robot on a curve (0.6 / m) with the simulator's wheel noise (2 mm per
 // wheel per 1 cm step: 4.6 deg / sqrt(m)), six reference tags read by two
 // side antennas every step with white phase noise of 0.1 rad, each link
-// its own unknown offset. The filter starts at a draw from its initial
-// covariance. Over 40 runs its pose error at the end must be what its
-// covariance claims: the mean of e' P^-1 e is 3 (chi^2, 3 dof) within 4
-// of its standard errors (sqrt(6 / 40)), the heading's RMS error its
-// claimed std within 3 standard errors of an RMS over 40 draws
-// (1 / sqrt(2 * 40)); and the claimed heading std is well under the
-// 4.6 deg / sqrt(2 m) = 3.3 deg the odometry alone would leave.
-TEST(PhaseFilter, ANoisyRunIsTrackedAsCloselyAsItsCovarianceClaims) {
+// its own unknown offset, which wanders by `true_walk` rad^2 per m of the
+// antenna's travel (multipath); the filter models `walk`. It starts at a
+// draw from its initial covariance; over `runs` runs: the mean of e' P^-1 e
+// of its pose error at the end, its heading's RMS error over the std it
+// claims, and that std.
+struct Consistency {
+  double nees = 0.0, yaw_ratio = 0.0, claimed_yaw_deg = 0.0;
+};
+
+Consistency noisy_runs(double true_walk, double walk, int runs) {
   const std::vector<Eigen::Vector3d> tags{{0.0, -1.0, 0.5}, {2.0, -1.2, 0.5}, {3.5, 0.5, 0.5},
                                           {3.0, 3.0, 0.5},  {0.5, 3.5, 0.5},  {-1.5, 1.0, 0.5}};
   const std::vector<Eigen::Vector2d> mounts{{0.0, 0.2}, {0.0, -0.2}};
   const double sigma = 0.1, freq = 866.9e6, kw = round_trip_wavenumber(freq);
-  const int steps = 200, runs = 40;
+  const int steps = 200;
   const double init_xy = 0.01, init_yaw = 1.0 * M_PI / 180;
   std::mt19937_64 rng(5);
   std::normal_distribution<double> gauss(0.0, 1.0);
@@ -89,9 +91,10 @@ TEST(PhaseFilter, ANoisyRunIsTrackedAsCloselyAsItsCovarianceClaims) {
   double nees = 0.0, yaw2 = 0.0, claimed_yaw2 = 0.0;
   for (int run = 0; run < runs; ++run) {
     std::vector<double> offset;
+    std::vector<Eigen::Vector2d> last(tags.size() * mounts.size());
     for (std::size_t i = 0; i < tags.size() * mounts.size(); ++i) offset.push_back(uniform(rng));
     core::Pose2D truth{0.5, 0.0, 0.4};
-    PhaseFilter f(0.5, 0.04);
+    PhaseFilter f(0.5, 0.04, 0.0, walk);
     f.reset({truth.x + init_xy * gauss(rng), truth.y + init_xy * gauss(rng), truth.yaw + init_yaw * gauss(rng)},
             Eigen::Vector3d(init_xy * init_xy, init_xy * init_xy, init_yaw * init_yaw).asDiagonal());
     for (int k = 1; k <= steps; ++k) {
@@ -105,6 +108,9 @@ TEST(PhaseFilter, ANoisyRunIsTrackedAsCloselyAsItsCovarianceClaims) {
         for (std::size_t i = 0; i < tags.size(); ++i) {
           const double c = std::cos(truth.yaw), s = std::sin(truth.yaw);
           const Eigen::Vector2d ant(truth.x + c * mounts[a].x() - s * mounts[a].y(), truth.y + s * mounts[a].x() + c * mounts[a].y());
+          const std::size_t link = a * tags.size() + i;
+          if (k > 1) offset[link] += std::sqrt(true_walk * (ant - last[link]).norm()) * gauss(rng);
+          last[link] = ant;
           PhaseObservation r;
           r.tag = i;
           r.port = static_cast<int>(a) + 1;
@@ -115,7 +121,7 @@ TEST(PhaseFilter, ANoisyRunIsTrackedAsCloselyAsItsCovarianceClaims) {
           r.tag_position = tags[i];
           r.wavenumber = kw;
           r.variance = sigma * sigma;
-          r.phase = wrap_phase(kw * (ant - tags[i].head<2>()).norm() + offset[a * tags.size() + i] + sigma * gauss(rng));
+          r.phase = wrap_phase(kw * (ant - tags[i].head<2>()).norm() + offset[link] + sigma * gauss(rng));
           f.update(r);
         }
     }
@@ -124,9 +130,34 @@ TEST(PhaseFilter, ANoisyRunIsTrackedAsCloselyAsItsCovarianceClaims) {
     yaw2 += e.z() * e.z() / runs;
     claimed_yaw2 += f.covariance()(2, 2) / runs;
   }
-  EXPECT_NEAR(nees, 3.0, 4 * std::sqrt(6.0 / runs));
-  EXPECT_NEAR(std::sqrt(yaw2 / claimed_yaw2), 1.0, 3 / std::sqrt(2.0 * runs));
-  EXPECT_LT(std::sqrt(claimed_yaw2) * 180 / M_PI, 1.5);
+  return {nees, std::sqrt(yaw2 / claimed_yaw2), std::sqrt(claimed_yaw2) * 180 / M_PI};
+}
+
+// White phase noise, no multipath: the error is what the filter claims.
+// Tolerances: the mean of a chi^2 with 3 dof over 40 runs is 3 within 4 of
+// its standard errors (sqrt(6 / 40)); an RMS over 40 draws is its std
+// within 3 standard errors (1 / sqrt(2 * 40)). And the claimed heading std
+// is well under the 4.6 deg / sqrt(2 m) = 3.3 deg the odometry alone leaves.
+TEST(PhaseFilter, ANoisyRunIsTrackedAsCloselyAsItsCovarianceClaims) {
+  const int runs = 40;
+  const Consistency c = noisy_runs(0.0, 0.0, runs);
+  EXPECT_NEAR(c.nees, 3.0, 4 * std::sqrt(6.0 / runs));
+  EXPECT_NEAR(c.yaw_ratio, 1.0, 3 / std::sqrt(2.0 * runs));
+  EXPECT_LT(c.claimed_yaw_deg, 1.5);
+}
+
+// Multipath as offsets that wander by 0.3 rad^2 per m of travel ([window]
+// filter_offset_std_rad 0.55): modelled, the filter is as consistent as
+// with white noise (same tolerances); not modelled, it claims less than
+// its error (the mean NEES beyond 3 by more than 4 standard errors).
+TEST(PhaseFilter, WanderingOffsetsAreTrackedAsClaimedOnlyWhenModelled) {
+  const int runs = 40;
+  const double walk = 0.3;
+  const Consistency modelled = noisy_runs(walk, walk, runs);
+  EXPECT_NEAR(modelled.nees, 3.0, 4 * std::sqrt(6.0 / runs));
+  EXPECT_NEAR(modelled.yaw_ratio, 1.0, 3 / std::sqrt(2.0 * runs));
+  const Consistency ignored = noisy_runs(walk, 0.0, runs);
+  EXPECT_GT(ignored.nees, 3.0 + 4 * std::sqrt(6.0 / runs));
 }
 
 }  // namespace

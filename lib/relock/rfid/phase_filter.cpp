@@ -79,7 +79,14 @@ bool PhaseFilter::update(const PhaseObservation& r, bool measured, double gate_c
   }
   Piece& p = it->second;
   const double moved = (ant - p.where).norm();
-  const double variance = correlation_m_ > 0 ? r.variance * std::max(1.0, correlation_m_ / std::max(moved, 1e-6)) : r.variance;
+  // Multipath as the piece's offset wandering with the antenna's travel
+  // (then each read's own noise is white), or as reads that share their
+  // error over correlation_m.
+  double variance = r.variance;
+  if (offset_walk_ > 0)
+    P_(p.slot, p.slot) += offset_walk_ * moved;
+  else if (correlation_m_ > 0)
+    variance *= std::max(1.0, correlation_m_ / std::max(moved, 1e-6));
   const Eigen::VectorXd PH = P_.leftCols(3) * H.transpose() + P_.col(p.slot);
   const double S = H * PH.head<3>() + PH(p.slot) + variance;
   double innovation = 0.0;

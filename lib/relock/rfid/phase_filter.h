@@ -37,11 +37,14 @@ struct PhaseObservation {
 class PhaseFilter {
  public:
   /// Pieces split as the segment estimator splits them (`max_gap_s`,
-  /// `max_gap_m`); reads of a piece closer than `correlation_m` of antenna
-  /// travel share their multipath error, so each weighs as the fraction of
+  /// `max_gap_m`). Multipath, a phase error that changes smoothly along the
+  /// path, either as each piece's offset wandering by `offset_walk` rad^2
+  /// per m of the antenna's travel (> 0; the reads' own noise is then
+  /// white), or (0) as reads of a piece closer than `correlation_m` of
+  /// antenna travel sharing their error, each weighing as the fraction of
   /// an independent read its travel since the last one is (0: white).
-  PhaseFilter(double max_gap_s, double max_gap_m, double correlation_m = 0.0)
-      : max_gap_s_(max_gap_s), max_gap_m_(max_gap_m), correlation_m_(correlation_m) {}
+  PhaseFilter(double max_gap_s, double max_gap_m, double correlation_m = 0.0, double offset_walk = 0.0)
+      : max_gap_s_(max_gap_s), max_gap_m_(max_gap_m), correlation_m_(correlation_m), offset_walk_(offset_walk) {}
 
   void reset(const core::Pose2D& pose, const Eigen::Matrix3d& covariance);
   /// One odometry step (its increment in the robot's frame, taken along the
@@ -70,7 +73,7 @@ class PhaseFilter {
   using Key = std::tuple<std::size_t, int, double>;
   void remove(std::map<Key, Piece>::iterator it);
 
-  double max_gap_s_, max_gap_m_, correlation_m_;
+  double max_gap_s_, max_gap_m_, correlation_m_, offset_walk_;
   core::Pose2D pose_;
   Eigen::MatrixXd P_ = Eigen::Matrix3d::Identity();
   std::map<Key, Piece> pieces_;

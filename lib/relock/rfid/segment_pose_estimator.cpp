@@ -91,7 +91,10 @@ void WindowOptions::bind(core::IniSection& s) {
       .add("output", output,
            "the rfid tracker's trajectory: causal (each pose as estimated then) | filtered (causal: a per-read "
            "phase filter started and kept in check by the segment estimates) | smoothed (fixed-lag: each pose once "
-           "the window no longer moves it)");
+           "the window no longer moves it)")
+      .add("filter_offset_std_rad", filter_offset_std,
+           "filtered: > 0, multipath as each phase piece's offset wandering by this, rad per sqrt(m) of antenna "
+           "travel (the reads then white); 0: reads share their error over multipath_correlation_m");
 }
 
 void WindowOptions::validate(const std::string& source) const {
@@ -107,6 +110,7 @@ void WindowOptions::validate(const std::string& source) const {
   if (!(odometry_huber >= 0)) throw Error(source + ": [window] odometry_huber must be >= 0");
   if (!(travel_scale_std >= 0)) throw Error(source + ": [window] travel_scale_std must be >= 0");
   if (!(travel_scale_min_chi2 >= 0)) throw Error(source + ": [window] travel_scale_min_chi2 must be >= 0");
+  if (!(filter_offset_std >= 0)) throw Error(source + ": [window] filter_offset_std_rad must be >= 0");
   if (output != "causal" && output != "smoothed" && output != "filtered")
     throw Error(source + ": [window] output: '" + output + "' is not causal, smoothed or filtered");
 }

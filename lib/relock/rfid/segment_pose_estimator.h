@@ -110,8 +110,19 @@ struct WindowOptions {
   // The RFID tracker's trajectory: "causal" (each sample's pose as it was
   // estimated then: the last segment estimate carried by the odometry) or
   // "smoothed" (fixed-lag: each sample's pose once the window no longer
-  // moves it, about length_m later; complete at the recording's end).
+  // moves it, about length_m later; complete at the recording's end), or
+  // "filtered" (causal: a per-read phase filter, rfid::PhaseFilter, carries
+  // the pose between the segment estimates; off by default because the
+  // fused tracker's tests compare against the default RFID-only track).
   std::string output = "causal";
+  // "filtered": > 0, multipath in the phase filter as each piece's offset
+  // wandering by this (rad per sqrt(m) of the antenna's travel), the reads
+  // then white: a phase error of variance s^2 correlated over l of travel
+  // wanders as 2 s^2 / l per m (s^2 = Li2(rho^2) / 2 = 0.046 rad^2 at
+  // rho = 0.3, l ~ 0.5-1 m: 0.3-0.43). 0: the reads share their error over
+  // multipath_correlation_m instead. Default 0: lab_desks' position is
+  // worse with it (docs/BENCHMARKS.md).
+  double filter_offset_std = 0.0;
 
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;

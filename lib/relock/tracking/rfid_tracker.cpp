@@ -14,7 +14,9 @@ RfidTracker::RfidTracker(const core::TagMap& tags, core::AntennaMounts mounts, c
                          std::optional<core::Pose2D> start)
     : estimator_(tags, mounts, o.segment, o.window, o.global, start), smoothed_output_(o.window.output == "smoothed"),
       filtered_output_(o.window.output == "filtered"),
-      filter_(o.segment.max_gap_s, o.segment.max_gap_m, o.window.multipath_correlation_m), segment_(o.segment), window_(o.window),
+      filter_(o.segment.max_gap_s, o.segment.max_gap_m, o.window.multipath_correlation_m,
+              o.window.filter_offset_std * o.window.filter_offset_std),
+      segment_(o.segment), window_(o.window),
       mounts_(std::move(mounts)) {
   for (const auto& tag : tags.tags())
     if (tag.role == core::TagRole::kReference && tag.has_xy())

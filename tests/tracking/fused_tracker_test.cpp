@@ -11,7 +11,9 @@
 #include "relock/eval/trajectory_metrics.h"
 #include "relock/tracking/particle_filter_tracker.h"
 #include "relock/rfid/segment_pose_estimator.h"
+#include "relock/sim/simulator.h"
 #include "relock/tracking/rfid_tracker.h"
+#include "test_util.h"
 #include "tracking/recording.h"
 
 namespace relock::tracking {
@@ -282,6 +284,33 @@ TEST(FusedTracker, AKidnappedRobotIsFoundByTheTagsWithinSeconds) {
   }()));
   ASSERT_TRUE(before);
   EXPECT_LT(before->ate_max, 0.1);
+}
+
+// The same kidnap, scenario seed 8, with the robot's odometry noise as the
+// run configurations state it and [window] odometry_covariance =
+// propagated: the estimator's phases give up on the old
+// lane (lost) 0.6 s before the check the scans asked for is due. The
+// search it then runs must be that check's, global on the path since the
+// suspicion, not one around the dead-reckoned pose, which a kidnap defeats:
+// before, three of those failed and the fused track was back after 18.5 s
+// (docs/BENCHMARKS.md; the other nine seeds 2.85-3.05 s).
+TEST(FusedTracker, AnEstimatorLostAtTheKidnapSearchesWhereTheScansAskedIt) {
+  const sim::Scenario s =
+      sim::Scenario::load(std::string(RELOCK_SOURCE_DIR) + "/config/lab_kidnap.ini", {"scenario.seed=8"});
+  const auto out = sim::simulate(s, test::temp_dir("kidnap_seed8"));
+  const Recording r = test::load_recording(out.rawlog.substr(0, out.rawlog.size() - 7), out.gridmap);
+  FilterOptions fo;
+  fo.motion_time_std_yaw = 2.0 * M_PI / 180;
+  fo.motion_time_std_xy = 0.0063;
+  fo.motion_min_std_xy = 0.002;
+  const core::Pose2D start = r.truth.poses().front().pose;
+  RfidFusion rfid{r.tags, r.mounts, {}, {}};
+  rfid.rfid.window.odometry_covariance = "propagated";
+  ParticleFilterTracker fused("fused", r.grid, fo, start, rfid);
+  for (const auto& e : r.events) fused.process(e);
+  const double tk = r.truth.start_time() + 30.0;
+  EXPECT_LE(eval::time_to_recover(fused.trajectory(), r.truth, tk, r.truth.end_time(), 0.3), 5.0);
+  EXPECT_GE(fused.rfid_counts()->lost + fused.rfid_counts()->checks_moved, 1u);
 }
 
 // warehouse_blind: a crowd round the robot for 25 s, then no scans for 30 s

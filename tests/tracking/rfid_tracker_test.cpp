@@ -221,6 +221,30 @@ TEST(RfidTracker, AWetPatchIsTrackedAsAScaleOnTheTravel) {
   EXPECT_LT(e_scaled, e_plain / 3) << "plain " << e_plain;
 }
 
+// The wet patch's end: the windows on the patch took the travel scale
+// (1 / 1.3), and the samples after them are dead-reckoned with it. Once the
+// floor is dry again that falls 23 % of each segment behind; the
+// prediction's covariance must say so (a bias growing with the path, the
+// scale's distance from 1), else the gate rejects every fit after the
+// patch and the estimator is lost. Scenario seed 4 with the propagated
+// odometry covariance did exactly that before (3 times lost, 0.088 m mean
+// error after 1 m, 0.020 m with the bias in the prediction, and 1.6-2.6 cm
+// on the other nine seeds: docs/BENCHMARKS.md).
+TEST(RfidTracker, TheTrackOutlivesTheEndOfAWetPatch) {
+  const sim::Scenario s =
+      sim::Scenario::load(std::string(RELOCK_SOURCE_DIR) + "/config/corridor_long.ini", {"scenario.seed=4"});
+  const auto out = sim::simulate(s, test::temp_dir("wet_patch_end"));
+  const Recording r = load(out.rawlog.substr(0, out.rawlog.size() - 7));
+  RfidTrackingOptions o;
+  o.window.odometry_covariance = "propagated";
+  const auto t = track(r, true, nullptr, o);
+  EXPECT_GT(t->counts().travel_scaled, 0u);
+  EXPECT_EQ(t->counts().lost, 0u);
+  const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
+  ASSERT_TRUE(e && e->ate_mean_after_1m);
+  EXPECT_LT(*e->ate_mean_after_1m, 0.04);
+}
+
 TEST(RfidTracker, RfidSilentFor30sTheTrackGoesOnByOdometryAndRelocks) {
   const Recording& clean = bundled("lab_desks");
   Recording r = clean;

@@ -265,11 +265,24 @@ void SegmentPoseEstimator::move_rigidly(std::size_t first, std::size_t last, con
   for (std::size_t s = first; s <= last; ++s) at(s).world = core::compose(new_anchor, core::relative(at(s).world, old_anchor));
 }
 
-void SegmentPoseEstimator::grow_covariance(double ds) {
+void SegmentPoseEstimator::grow_covariance(double ds, const Eigen::Vector2d& step) {
   const auto grow = [&](int i, double rate) { cov_(i, i) += rate * rate * ds; };
   grow(0, so_.odometry_std_xy);
   grow(1, so_.odometry_std_xy);
   grow(2, so_.odometry_std_yaw);
+  // Samples dead-reckoned with a travel scale other than 1: the slip may
+  // have ended (the true scale back at 1) or the scale be off by its std,
+  // and either error is a bias, the same for every step: its std grows
+  // with the path, not its square root. Without this the prediction after
+  // a wet patch claimed centimetres while it fell 23 % of each segment
+  // behind; the gate then rejected every fit and the estimator was lost
+  // (corridor_long seed 4 with odometry_covariance = propagated).
+  const double bias2 = (1 - travel_scale_) * (1 - travel_scale_) + travel_scale_std_ * travel_scale_std_;
+  if (bias2 > 0) {
+    const Eigen::Vector2d next = scaled_path_ + step;
+    cov_.topLeftCorner<2, 2>() += bias2 * (next * next.transpose() - scaled_path_ * scaled_path_.transpose());
+    scaled_path_ = next;
+  }
 }
 
 namespace {
@@ -413,11 +426,23 @@ bool SegmentPoseEstimator::doubt() {
   if (++doubts_ < so_.lost_after) return false;
   tracking_ = false;
   travel_scale_ = 1.0;  // nothing known of the slip any more
+  travel_scale_std_ = 0.0;
   relocalizing_ = true;
   relocal_failures_ = 0;
   search_start_ = window_start(newest(), go_.max_travel_m);
   last_attempt_travel_ = -1e300;
   retry_m_ = go_.retry_m;
+  if (suspected_) {
+    // Lost while a check was due (another sensor saw a kidnap, suspect()):
+    // the search that check would have made, global on the path since the
+    // suspicion, rather than one around the dead-reckoned pose, which a
+    // kidnap defeats (lab_kidnap seed 8 with odometry_covariance =
+    // propagated: the phases gave up 0.6 s before the check was due, and
+    // three local searches cost 15 s).
+    relocalizing_ = false;
+    search_start_ = std::max(search_start_, suspect_start_);
+    suspected_ = false;
+  }
   doubts_ = 0;
   ++counts_.lost;
   anchors_.clear();
@@ -566,6 +591,8 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
   for (std::size_t k = 0; k < M; ++k) anchor_cov_[k] = sol.covariance.block<3, 3>(3 * k, 3 * k);
   cov_ = cov;
   travel_scale_ = sol.travel_scale;
+  travel_scale_std_ = sol.travel_scale_std;
+  scaled_path_.setZero();
   counts_.travel_scaled += sol.travel_scale_std > 0;
   est.pose = sol.poses.back();
   est.covariance = cov;
@@ -664,6 +691,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {
   move_rigidly(base_, newest(), anchor, g.fix.pose);
   tracking_ = true;
   travel_scale_ = 1.0;
+  travel_scale_std_ = 0.0;
   relocalizing_ = false;
   segment_start_ = newest();
   cov_ = g.fix.covariance;
@@ -716,7 +744,10 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::add_odometry(double t, cons
     // Dead reckoning with the last window's travel scale (1 unless
     // [window] travel_scale_std: a slip lasts).
     samples_.push_back({t, odometry, core::compose(prev.world, scale_travel(inc, travel_scale_)), prev.travel + ds});
-    if (tracking_) grow_covariance(ds);
+    if (tracking_) {
+      const double c = std::cos(prev.world.yaw), s = std::sin(prev.world.yaw);
+      grow_covariance(ds, Eigen::Vector2d(c * inc.x - s * inc.y, s * inc.x + c * inc.y));
+    }
   }
   samples_.back().placed = tracking_;
   place_pending();
@@ -769,6 +800,7 @@ void SegmentPoseEstimator::reanchor(const core::Pose2D& pose, const Eigen::Matri
   for (auto& smp : samples_) smp.placed = true;
   prior_pose_ = core::compose(pose, core::relative(prior_pose_, old));
   cov_ = covariance;
+  scaled_path_.setZero();
   if (!tracking_) {
     tracking_ = true;
     segment_start_ = newest();

@@ -231,7 +231,7 @@ class SegmentPoseEstimator {
   void move_rigidly(std::size_t first, std::size_t last, const core::Pose2D& old_anchor, const core::Pose2D& new_anchor);
   std::optional<SegmentEstimate> try_global(bool check = false);
   SegmentEstimate fit_segment();
-  void grow_covariance(double ds);
+  void grow_covariance(double ds, const Eigen::Vector2d& step);
   void trim();
   bool doubt();
   std::vector<double> piece_weights(const std::vector<int>& reads_per_piece, const std::vector<double>& travel,
@@ -271,6 +271,10 @@ class SegmentPoseEstimator {
   std::size_t suspect_start_ = 0;
   Eigen::Matrix3d cov_ = Eigen::Matrix3d::Identity();
   double travel_scale_ = 1.0;  // the last window's travel scale: new samples are dead-reckoned with it
+  double travel_scale_std_ = 0.0;  // its std (0: not estimated)
+  // The path dead-reckoned with that scale since cov_ last came from a fit
+  // (map frame, unscaled): what a wrong scale puts along it.
+  Eigen::Vector2d scaled_path_ = Eigen::Vector2d::Zero();
   std::vector<core::TimedPose2D> fixed_path_;
   std::vector<core::TimedPose2D> settled_;  // take_settled()
   EstimatorCounts counts_;

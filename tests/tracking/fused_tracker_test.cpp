@@ -313,6 +313,42 @@ TEST(FusedTracker, AnEstimatorLostAtTheKidnapSearchesWhereTheScansAskedIt) {
   EXPECT_GE(fused.rfid_counts()->lost + fused.rfid_counts()->checks_moved, 1u);
 }
 
+// warehouse_crowd, the README's demo: crowds in the aisles' middles, where
+// the estimator (reference tags only at the rack ends) has no pose to give
+// for a minute at a time. Weighing every segment's whole pose counts the
+// same phases many times over on the way in: the cloud is surer than either
+// sensor, and under the crowd it tracks worse than the lidar's own (this
+// recording, the robot's noise, filter seeds 1-3: fused 2.1 / 2.6 / 1.7 cm
+// against lidar 1.8 / 1.2 / 1.75 cm ATE RMSE, 1.33 x over the three).
+// Weighing what each pose adds to the filter's copy of the RFID
+// information (segment_information = channel): 2.0 / 1.8 / 1.1 cm, 1.03 x.
+// The bound, 1.2 x the lidar over the three seeds, lies between the two
+// (about one sd of a mean of three runs from the channel's: a regression
+// guard on these seeds, not a claim about every recording).
+TEST(FusedTracker, CorrelatedSegmentPosesAreNotCountedTwiceOnTheDemo) {
+  const Recording& r = bundled("warehouse_crowd");
+  const core::Pose2D start = r.truth.poses().front().pose;
+  double lidar = 0, fused = 0;
+  for (unsigned seed = 1; seed <= 3; ++seed) {
+    FilterOptions fo;
+    fo.particles = 500;
+    fo.adaptive = true;
+    fo.motion_time_std_yaw = 2.0 * M_PI / 180;
+    fo.motion_time_std_xy = 0.0063;
+    fo.motion_min_std_xy = 0.002;
+    fo.seed = seed;
+    RfidFusion rfid{r.tags, r.mounts, {}, {}};
+    rfid.fusion.segment_information = "channel";
+    ParticleFilterTracker l("lidar", r.grid, fo, start), f("fused", r.grid, fo, start, rfid);
+    for (const auto& e : r.events) l.process(e), f.process(e);
+    const auto el = eval::trajectory_errors(l.trajectory(), r.truth), ef = eval::trajectory_errors(f.trajectory(), r.truth);
+    ASSERT_TRUE(el && ef);
+    lidar += el->ate_rmse;
+    fused += ef->ate_rmse;
+  }
+  EXPECT_LE(fused, 1.2 * lidar) << "lidar " << lidar / 3 << " fused " << fused / 3;
+}
+
 // warehouse_blind: a crowd round the robot for 25 s, then no scans for 30 s
 // in a long aisle: the lidar alone loses the aisle (measured 5.8-12.4 m
 // RMSE over 10 seeds); with the tags the track stays within a few

@@ -11,7 +11,8 @@ void FusionOptions::bind(core::IniSection& s) {
       .add_degrees("min_std_yaw_deg", min_std_yaw, "floor of a segment pose's heading std")
       .add("covariance_scale", covariance_scale, "segment covariances are multiplied by this")
       .add("segment_information", segment_information,
-           "increment: each segment weighs with what it adds to the estimator's prediction; posterior: with its "
+           "increment: each segment weighs with what it adds to the estimator's prediction; channel: with what it "
+           "adds to the last pose the filter weighed, carried by the filter's motion model; posterior: with its "
            "whole pose")
       .add("unmeasured_std_xy", unmeasured_std_xy, "m, an increment's std in a direction the segment did not measure")
       .add_degrees("unmeasured_std_yaw_deg", unmeasured_std_yaw, "an increment's heading std where it measured none")
@@ -54,8 +55,9 @@ void FusionOptions::validate(const std::string& source) const {
   positive("unmeasured_std_yaw_deg", unmeasured_std_yaw);
   if (inject_shape != "cloud" && inject_shape != "gaussian")
     throw Error(source + ": [fusion] inject_shape must be cloud or gaussian, not '" + inject_shape + "'");
-  if (segment_information != "increment" && segment_information != "posterior")
-    throw Error(source + ": [fusion] segment_information must be increment or posterior, not '" + segment_information + "'");
+  if (segment_information != "increment" && segment_information != "posterior" && segment_information != "channel")
+    throw Error(source + ": [fusion] segment_information must be channel, increment or posterior, not '" + segment_information +
+                "'");
   if (!(outlier_weight > 0 && outlier_weight < 1)) throw Error(source + ": [fusion] outlier_weight must be in (0, 1)");
   if (!(inject_fraction > 0 && inject_fraction <= 1)) throw Error(source + ": [fusion] inject_fraction must be in (0, 1]");
   if (!(suspect_ratio >= 0 && suspect_ratio < 1)) throw Error(source + ": [fusion] suspect_ratio must be in [0, 1)");

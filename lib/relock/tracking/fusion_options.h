@@ -16,9 +16,16 @@ struct FusionOptions {
   double covariance_scale = 2.0;   // segment covariances are multiplied by this (they are optimistic; docs/BENCHMARKS.md)
   // What weighs the particles: "increment", what each segment adds to the
   // estimator's own prediction (successive segment poses share their window
-  // and chain: their whole posteriors are not independent), or "posterior",
-  // each segment's whole pose (the default: the increment helps lab_desks
-  // but hurts warehouse_blind; docs/BENCHMARKS.md "Correlated segment poses").
+  // and chain: their whole posteriors are not independent); "channel", what
+  // it adds to the RFID information the filter already holds (the last pose
+  // it weighed, carried by the odometry and grown by the filter's own motion
+  // model, so that where the tags are all there is the filter keeps what the
+  // estimator knows); or "posterior", each segment's whole pose (the
+  // default: the increment helps lab_desks but hurts warehouse_blind; the
+  // channel takes the bundled warehouse_crowd run below the lidar's but
+  // makes warehouse_crowd worse over 10 seeds: docs/BENCHMARKS.md
+  // "Correlated segment poses" and "The fused filter and the propagated
+  // window").
   std::string segment_information = "posterior";
   double unmeasured_std_xy = 1.0;  // m: an increment's std where the segment added nothing
   double unmeasured_std_yaw = 30.0 * M_PI / 180;

@@ -65,6 +65,15 @@ struct ParticleFilterTracker::Impl {
   std::vector<PendingPose> pending;
   unsigned disagreements = 0;
   bool rfid_agrees = false;
+  // segment_information = channel: the RFID information the filter holds,
+  // the last segment pose it weighed (its weighing covariance) carried to
+  // now by the odometry and grown by the filter's own motion model.
+  struct Channel {
+    core::Pose2D pose;
+    Eigen::Matrix3d covariance;
+  };
+  std::optional<Channel> channel;
+  Eigen::Matrix3d motion_cov = Eigen::Matrix3d::Zero();  // the last step's motion noise, robot frame
   // Fused, degenerate_std: the direction (unit, map frame) the lidar did
   // not see at the last scan, and the std the odometry has put along it
   // since the lidar or a sharp RFID pose last fixed it.
@@ -217,6 +226,7 @@ struct ParticleFilterTracker::Impl {
         },
         fraction);
     ++fc.injected;
+    channel.reset();  // the cloud is no longer what the RFID poses made it: the next weighs whole
   }
 
   // `share` 0: the new particles weigh as the median one; else together
@@ -362,6 +372,21 @@ struct ParticleFilterTracker::Impl {
     return true;
   }
 
+  // The channel carried through one step of the odometry `inc`: its pose
+  // composed with it, its covariance through the step's Jacobian (a heading
+  // error turns into a sideways one with the travel) plus the motion
+  // model's noise, the same as every particle got.
+  void carry_channel(const core::Pose2D& inc) {
+    const core::Pose2D from = channel->pose, to = compose(from, inc);
+    Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+    F(0, 2) = -(to.y - from.y);
+    F(1, 2) = to.x - from.x;
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    R.topLeftCorner<2, 2>() << std::cos(from.yaw), -std::sin(from.yaw), std::sin(from.yaw), std::cos(from.yaw);
+    channel->pose = to;
+    channel->covariance = F * channel->covariance * F.transpose() + R * motion_cov * R.transpose();
+  }
+
   // The odometry's motion since the last update, in the robot's frame then.
   core::Pose2D odometry_increment() const { return relative(*odo_now, odo_at_update ? *odo_at_update : *odo_now); }
 
@@ -419,6 +444,7 @@ struct ParticleFilterTracker::Impl {
   // once nor give results independent of each other.
   void step(const mrpt::obs::CObservation2DRangeScan* scan) {
     const std::function<core::Pose2D()> motion_draw = motion_sampler();
+    if (channel) carry_channel(odometry_increment());
     if (o.adaptive)
       predict_kld(motion_draw);
     else
@@ -461,6 +487,7 @@ struct ParticleFilterTracker::Impl {
       cov(0, 0) += time_var_xy;
       cov(1, 1) += time_var_xy;
       cov(2, 2) += time_var_yaw;
+      motion_cov = cov;
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
       const Eigen::Matrix3d Z = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
       const core::Pose2D mean{g.mean.x(), g.mean.y(), g.mean.phi()};
@@ -477,6 +504,9 @@ struct ParticleFilterTracker::Impl {
     const double s_trans = t.alfa3_trans_trans * trans + t.alfa4_trans_rot * (std::abs(rot1) + std::abs(rot2));
     const double s_rot2 = t.alfa1_rot_rot * std::abs(rot2) + t.alfa2_rot_trans * trans;
     const double s_xy = std::sqrt(t.additional_std_XY * t.additional_std_XY + time_var_xy), s_yaw = std::sqrt(t.additional_std_phi * t.additional_std_phi + time_var_yaw);
+    // Its covariance to first order (the channel's growth).
+    motion_cov = diagonal(s_trans * s_trans + s_xy * s_xy, trans * trans * s_rot1 * s_rot1 + s_xy * s_xy,
+                          s_rot1 * s_rot1 + s_rot2 * s_rot2 + s_yaw * s_yaw);
     return [=] {
       std::normal_distribution<double> n01(0.0, 1.0);
       const double r1 = rot1 - s_rot1 * n01(rng), tr = trans - s_trans * n01(rng), r2 = rot2 - s_rot2 * n01(rng);
@@ -675,6 +705,21 @@ struct ParticleFilterTracker::Impl {
       if (p.increment) {
         w.pose = compose(p.increment->pose, shift);
         w.covariance = p.increment->covariance * f.covariance_scale + carried;
+      }
+      if (f.segment_information == "channel") {
+        // What this pose adds to the RFID information the filter holds:
+        // successive segment poses share their window and their chain, and
+        // weighing each whole counts the same phases many times over (the
+        // cloud then sure of itself beyond what either sensor says, and too
+        // few particles where the scans then fail: warehouse_crowd's
+        // crowded aisles). Unlike the estimator's own increment
+        // (segment_information = increment) this is taken against the
+        // filter's copy of it, grown by the filter's motion model: where the
+        // tags are all there is, the filter keeps what the estimator knows.
+        const core::PoseMeasurement whole = w;
+        if (channel && !p.relocalization)
+          w = information_increment(whole, channel->pose, channel->covariance, f.unmeasured_std_xy, f.unmeasured_std_yaw);
+        channel = Channel{whole.pose, whole.covariance};
       }
       if (moved) {
         constexpr double kUnmeasured = 1e4;  // m^2: no information along the blind direction

@@ -21,9 +21,11 @@ namespace {
 
 constexpr double kBase = 0.35, kWheel = 0.002, kStep = 0.01, kCurvature = 0.6;  // m, m per wheel per step, m, 1/m
 
-core::Pose2D drive(const core::Pose2D& p, double noise_left = 0.0, double noise_right = 0.0) {
-  return core::integrate_wheels(p, kStep - kCurvature * kStep * kBase / 2 + noise_left,
-                                kStep + kCurvature * kStep * kBase / 2 + noise_right, kBase);
+// One 1 cm step on the curve; `direction` -1 drives it backwards.
+core::Pose2D drive(const core::Pose2D& p, double noise_left = 0.0, double noise_right = 0.0, double direction = 1.0) {
+  const double d = direction * kStep;
+  return core::integrate_wheels(p, d - kCurvature * d * kBase / 2 + noise_left, d + kCurvature * d * kBase / 2 + noise_right,
+                                kBase);
 }
 
 // Without reads the filter is dead reckoning: its covariance must be the
@@ -33,37 +35,42 @@ core::Pose2D drive(const core::Pose2D& p, double noise_left = 0.0, double noise_
 // = 0.006 rad): the filter takes the travel's noise along the step's mid
 // heading, the propagation along the heading it starts from.
 TEST(PhaseFilter, WithoutReadsItsCovarianceIsTheOdometrysPropagated) {
-  std::vector<core::Pose2D> path{{1.0, 2.0, 0.3}};
-  std::vector<double> travel{0.0};
-  PhaseFilter f(0.5, 0.04);
-  f.reset(path.front(), Eigen::Matrix3d::Zero());
-  const double var_along = kWheel * kWheel / 2, var_yaw = 2 * kWheel * kWheel / (kBase * kBase);
-  for (int k = 1; k <= 30; ++k) {
-    path.push_back(drive(path.back()));
-    travel.push_back(kStep);
-    f.predict(core::relative(path.back(), path[path.size() - 2]), var_along, var_yaw);
+  // Forwards and backwards: reversing turns the heading's lever on the
+  // position the other way (SCOPED_TRACE says which failed).
+  for (const double direction : {1.0, -1.0}) {
+    SCOPED_TRACE(direction > 0 ? "forwards" : "backwards");
+    std::vector<core::Pose2D> path{{1.0, 2.0, 0.3}};
+    std::vector<double> travel{0.0};
+    PhaseFilter f(0.5, 0.04);
+    f.reset(path.front(), Eigen::Matrix3d::Zero());
+    const double var_along = kWheel * kWheel / 2, var_yaw = 2 * kWheel * kWheel / (kBase * kBase);
+    for (int k = 1; k <= 30; ++k) {
+      path.push_back(drive(path.back(), 0.0, 0.0, direction));
+      travel.push_back(kStep);
+      f.predict(core::relative(path.back(), path[path.size() - 2]), var_along, var_yaw);
+    }
+    OdometryNoise noise;
+    noise.along = std::sqrt(var_along / kStep);
+    noise.yaw = std::sqrt(var_yaw / kStep);
+    noise.lateral = 0.0;
+    const Eigen::Matrix3d local = odometry_increment_covariance(path, travel, noise);
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    R.topLeftCorner<2, 2>() << std::cos(0.3), -std::sin(0.3), std::sin(0.3), std::cos(0.3);
+    const Eigen::Matrix3d world = R * local * R.transpose();
+    const double first_order = kCurvature * kStep * world.norm();
+    EXPECT_LT((f.covariance() - world).norm(), first_order);
+    EXPECT_LT(std::hypot(f.pose().x - path.back().x, f.pose().y - path.back().y), 1e-12);
+    // The bound without reads is the same dead reckoning.
+    std::vector<core::TimedPose2D> timed;
+    for (std::size_t k = 0; k < path.size(); ++k) timed.push_back({0.05 * k, path[k]});
+    eval::CausalBoundOptions bo;
+    bo.wheel_std = kWheel;
+    bo.wheel_base = kBase;
+    bo.initial_std_xy = 0.0;
+    bo.initial_std_yaw = 0.0;
+    const auto bound = eval::causal_pose_bound(core::Trajectory(timed), {}, core::TagMap{}, {}, bo);
+    EXPECT_LT((bound.back() - f.covariance()).norm(), 1e-12 * world.norm());
   }
-  OdometryNoise noise;
-  noise.along = std::sqrt(var_along / kStep);
-  noise.yaw = std::sqrt(var_yaw / kStep);
-  noise.lateral = 0.0;
-  const Eigen::Matrix3d local = odometry_increment_covariance(path, travel, noise);
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  R.topLeftCorner<2, 2>() << std::cos(0.3), -std::sin(0.3), std::sin(0.3), std::cos(0.3);
-  const Eigen::Matrix3d world = R * local * R.transpose();
-  const double first_order = kCurvature * kStep * world.norm();
-  EXPECT_LT((f.covariance() - world).norm(), first_order);
-  EXPECT_LT(std::hypot(f.pose().x - path.back().x, f.pose().y - path.back().y), 1e-12);
-  // The bound without reads is the same dead reckoning.
-  std::vector<core::TimedPose2D> timed;
-  for (std::size_t k = 0; k < path.size(); ++k) timed.push_back({0.05 * k, path[k]});
-  eval::CausalBoundOptions bo;
-  bo.wheel_std = kWheel;
-  bo.wheel_base = kBase;
-  bo.initial_std_xy = 0.0;
-  bo.initial_std_yaw = 0.0;
-  const auto bound = eval::causal_pose_bound(core::Trajectory(timed), {}, core::TagMap{}, {}, bo);
-  EXPECT_LT((bound.back() - f.covariance()).norm(), 1e-12 * world.norm());
 }
 
 // A robot on a curve (0.6 / m) with the simulator's wheel noise (2 mm per

@@ -31,6 +31,9 @@ struct CausalBoundOptions {
 /// no estimator using the odometry and the reference reads up to that
 /// time can beat under the model of `options` (an information filter
 /// linearized at the truth; phase offsets eliminated as they appear).
+/// Each gap-free piece of a link has its own free offset, as in every
+/// relock estimator: a tracker that remembers a link's offset across its
+/// gaps (the simulator keeps it for the whole run) could do better.
 /// Why: to tell what the data allow a live track from what an estimator's
 /// structure throws away. Reads of non-reference tags or unknown ports are
 /// ignored. Exact for white phase noise; multipath (correlated along the

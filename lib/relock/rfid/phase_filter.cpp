@@ -13,14 +13,20 @@ void PhaseFilter::reset(const core::Pose2D& pose, const Eigen::Matrix3d& covaria
 }
 
 void PhaseFilter::predict(const core::Pose2D& step, double var_along, double var_yaw, double var_lateral) {
-  const double ds = std::hypot(step.x, step.y), mid = pose_.yaw + 0.5 * step.yaw;
-  const double c = std::cos(mid), s = std::sin(mid);
+  // The step in the world frame; the Jacobian of core::compose over the
+  // heading is exact, reversing included (a step's direction is then
+  // opposite to the heading).
+  const double c0 = std::cos(pose_.yaw), s0 = std::sin(pose_.yaw);
+  const Eigen::Vector2d w(c0 * step.x - s0 * step.y, s0 * step.x + c0 * step.y);
+  const double ds = w.norm(), mid = pose_.yaw + 0.5 * step.yaw;
+  const Eigen::Vector2d u = ds > 0.0 ? Eigen::Vector2d(w / ds) : Eigen::Vector2d(std::cos(mid), std::sin(mid));
   Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
-  F(0, 2) = -ds * s;
-  F(1, 2) = ds * c;
-  // Noise on the travel, the turn (which also turns the step by half) and sideways.
+  F(0, 2) = -w.y();
+  F(1, 2) = w.x();
+  // Noise on the travel (along the step), the turn (which also turns the
+  // step by half of itself) and sideways.
   Eigen::Matrix3d G;
-  G << c, -0.5 * ds * s, -s, s, 0.5 * ds * c, c, 0, 1, 0;
+  G << u.x(), -0.5 * w.y(), -u.y(), u.y(), 0.5 * w.x(), u.x(), 0, 1, 0;
   const Eigen::Matrix3d Q = Eigen::Vector3d(var_along, var_yaw, var_lateral).asDiagonal();
   const Eigen::Index n = P_.rows();
   P_.topLeftCorner<3, 3>() = (F * P_.topLeftCorner<3, 3>() * F.transpose() + G * Q * G.transpose()).eval();

@@ -96,8 +96,9 @@ Eigen::Matrix3d odometry_increment_covariance(const std::vector<core::Pose2D>& p
     const core::Pose2D step = core::relative(cur, prev);
     const double d = std::max(k < travel.size() ? travel[k] : 0.0, 0.0);
     // The step is taken along its mid heading (core::integrate_wheels), so
-    // its heading error also turns it sideways by half its length.
-    const double half = 0.5 * std::hypot(step.x, step.y);
+    // its heading error also turns it sideways by half its length, to the
+    // other side when it reverses.
+    const double half = 0.5 * std::copysign(std::hypot(step.x, step.y), step.x);
     const double qs = noise.along * noise.along * d, qy = noise.yaw * noise.yaw * d, ql = noise.lateral * noise.lateral * d;
     Eigen::Matrix3d Q;
     Q << qs, 0, 0, 0, half * half * qy + ql, half * qy, 0, half * qy, qy;

@@ -3,7 +3,6 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <map>
-#include <optional>
 #include <tuple>
 
 #include "relock/core/pose.h"

@@ -61,6 +61,7 @@ add_library(relock STATIC
   relock/rfid/holographic.cpp
   relock/rfid/isar_sar.cpp
   relock/rfid/phase_filter.cpp
+  relock/rfid/phase_filter_track.cpp
   relock/rfid/phase_relock.cpp
   relock/rfid/multipath.cpp
   relock/rfid/pose_fit.cpp

@@ -1,12 +1,11 @@
 #pragma once
 
-#include <deque>
 #include <memory>
 #include <optional>
 #include <vector>
 
 #include "relock/core/tag.h"
-#include "relock/rfid/phase_filter.h"
+#include "relock/rfid/phase_filter_track.h"
 #include "relock/rfid/segment_pose_estimator.h"
 #include "relock/tracking/tracker.h"
 
@@ -45,9 +44,9 @@ class RfidTracker : public Tracker {
   const rfid::EstimatorCounts& counts() const { return estimator_.counts(); }
   /// [window] output = filtered: reads the filter took and left out (gate),
   /// and its restarts from a segment estimate that contradicted it.
-  std::size_t filter_reads() const { return filter_used_; }
-  std::size_t filter_gated() const { return filter_gated_; }
-  std::size_t filter_restarts() const { return filter_restarts_; }
+  std::size_t filter_reads() const { return filter_.reads_used(); }
+  std::size_t filter_gated() const { return filter_.reads_gated(); }
+  std::size_t filter_restarts() const { return filter_.restarts(); }
 
  private:
   rfid::SegmentPoseEstimator estimator_;
@@ -58,20 +57,9 @@ class RfidTracker : public Tracker {
   std::vector<rfid::SegmentEstimate> estimates_;
   double last_odo_t_ = -1e300;
 
-  // [window] output = filtered: the phase filter, the reads it has yet to
-  // take, and the odometry they are placed on.
-  void filter_step(double t, const core::Pose2D& odometry, const std::optional<rfid::SegmentEstimate>& estimate);
-  bool filtered_output_ = false, filter_live_ = false;
-  rfid::PhaseFilter filter_;
-  rfid::SegmentOptions segment_;
-  rfid::WindowOptions window_;
-  std::vector<std::pair<std::string, Eigen::Vector3d>> references_;  // EPC, position (the filter's link index is the order)
-  core::AntennaMounts mounts_;
-  std::vector<core::RfidRead> filter_reads_;
-  std::deque<core::TimedPose2D> filter_history_;  // odometry samples of the last seconds
-  double filter_scale_ = 1.0;
-  std::size_t filter_used_ = 0, filter_gated_ = 0, filter_restarts_ = 0;
-  unsigned filter_doubts_ = 0;  // segment estimates contradicting the filter, in excess of agreeing ones
+  // [window] output = filtered: the per-read phase filter beside the estimator.
+  bool filtered_output_ = false;
+  rfid::PhaseFilterTrack filter_;
 };
 
 }  // namespace relock::tracking

@@ -1,0 +1,129 @@
+#include "relock/rfid/phase_filter_track.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+#include "relock/rfid/phase_model.h"
+#include "relock/rfid/window_smoother.h"
+
+namespace relock::rfid {
+
+PhaseFilterTrack::PhaseFilterTrack(const core::TagMap& tags, core::AntennaMounts mounts, const SegmentOptions& segment,
+                                   const WindowOptions& window)
+    : filter_(segment.max_gap_s, segment.max_gap_m, window.multipath_correlation_m,
+              window.filter_offset_std * window.filter_offset_std),
+      segment_(segment), window_(window), mounts_(std::move(mounts)) {
+  for (const auto& tag : tags.tags())
+    if (tag.role == core::TagRole::kReference && tag.has_xy())
+      references_.emplace_back(tag.epc, Eigen::Vector3d(*tag.x, *tag.y, tag.z.value_or(0.0)));
+}
+
+void PhaseFilterTrack::predict(PhaseFilter& f, const core::Pose2D& step) const {
+  const double ds = std::hypot(step.x, step.y);
+  f.predict(step, segment_.odometry_std_xy * segment_.odometry_std_xy * ds,
+            segment_.odometry_std_yaw * segment_.odometry_std_yaw * ds,
+            window_.odometry_std_lateral * window_.odometry_std_lateral * ds);
+}
+
+std::optional<std::pair<core::Pose2D, Eigen::Matrix3d>> PhaseFilterTrack::since_mark() const {
+  if (!marked_ || marked_starts_ != starts_) return std::nullopt;
+  return std::make_pair(marked_->pose(), marked_->covariance());
+}
+
+void PhaseFilterTrack::mark() {
+  // Only the pose enters the copy: the odometry moves the pose marginal
+  // alone (the offsets do not depend on it), so it is the filter's own
+  // prediction of the pose.
+  marked_.emplace(segment_.max_gap_s, segment_.max_gap_m);
+  marked_->reset(filter_.pose(), filter_.covariance());
+  marked_starts_ = starts_;
+}
+
+void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::optional<SegmentEstimate>& e,
+                            const SegmentPoseEstimator& estimator) {
+  // A read above this innovation (chi^2, 1 dof, 99.9 %) is left out: a
+  // phase that no pose near the filter's explains is a reflection or a
+  // slip the wheels hide, and one update by it would pull the pose away.
+  constexpr double kReadGateChi2 = 10.83;
+  const core::Pose2D prev_odo = history_.empty() ? odometry : history_.back().pose;
+  // The odometry of the last seconds: an RFID batch may come after the
+  // sample that covers its reads' times, and its reads are placed on it.
+  constexpr double kHistoryS = 2.0;
+  history_.push_back({t, odometry});
+  while (history_.size() > 2 && history_.front().t < t - kHistoryS) history_.pop_front();
+  if (e && e->accepted) scale_ = e->travel_scale;
+  const auto restart = [&] {
+    filter_.reset(estimator.pose(), estimator.covariance());
+    live_ = true;
+    doubts_ = 0;
+    ++starts_;
+  };
+  std::vector<core::RfidRead> now;
+  {
+    // Reads up to this sample go now; later ones wait for the next.
+    auto split = std::stable_partition(reads_.begin(), reads_.end(), [&](const auto& r) { return r.t <= t; });
+    now.assign(reads_.begin(), split);
+    reads_.erase(reads_.begin(), split);
+    std::stable_sort(now.begin(), now.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  }
+  if (!estimator.localized()) {
+    live_ = false;
+    return;
+  }
+  if (!live_ || (e && e->accepted && e->global)) {
+    restart();
+    return;
+  }
+  const core::Pose2D step = scale_travel(core::relative(odometry, prev_odo), scale_);
+  predict(filter_, step);
+  if (marked_) predict(*marked_, step);
+  for (const auto& r : now) {
+    std::size_t tag = 0;
+    while (tag < references_.size() && references_[tag].first != r.epc) ++tag;
+    const core::AntennaMount* m = core::find_antenna(mounts_, r.antenna);
+    if (tag == references_.size() || !m || r.t < history_.front().t) continue;
+    // The read's pose by the odometry between the samples around it, in this one's frame.
+    std::size_t k = history_.size() - 1;
+    while (k > 0 && history_[k].t > r.t) --k;
+    const auto& a0 = history_[k];
+    const auto& a1 = history_[std::min(k + 1, history_.size() - 1)];
+    const double f = a1.t > a0.t ? std::clamp((r.t - a0.t) / (a1.t - a0.t), 0.0, 1.0) : 0.0;
+    const core::Pose2D inc = core::relative(a1.pose, a0.pose);
+    const core::Pose2D odo_at = core::compose(a0.pose, {f * inc.x, f * inc.y, f * inc.yaw});
+    const core::Pose2D at = scale_travel(core::relative(odo_at, odometry), scale_);
+    const core::Pose2D a = core::compose(at, {m->x, m->y, m->yaw});
+    PhaseObservation obs;
+    obs.tag = tag;
+    obs.port = r.antenna;
+    obs.freq = r.freq;
+    obs.t = r.t;
+    obs.lever = {a.x, a.y};
+    obs.antenna_z = m->z;
+    obs.tag_position = references_[tag].second;
+    obs.wavenumber = round_trip_wavenumber(r.freq);
+    obs.phase = r.phase;
+    obs.variance = window_.phase_std * window_.phase_std;
+    (filter_.update(obs, true, kReadGateChi2) ? used_ : gated_)++;
+  }
+  filter_.drop_stale(t);
+  if (e && e->accepted) {
+    // The segment estimates keep the filter in check: where they disagree
+    // with it beyond the estimator's own gate `lost_after` times more often
+    // than they agree (a slip the filter followed, reads it gated out), the
+    // filter starts again from the estimate. Not at the first: the filter
+    // is the sharper of the two (a restart at every disagreement threw away
+    // its heading, lab_o 1.8 -> 2.8 deg at rho = 0), and the estimate's
+    // covariance claims less than its error.
+    const core::Pose2D p = filter_.pose(), q = estimator.pose();
+    const Eigen::Vector3d d(p.x - q.x, p.y - q.y, core::wrap_to_pi(p.yaw - q.yaw));
+    if (d.dot((filter_.covariance() + estimator.covariance()).ldlt().solve(d)) <= segment_.gate_chi2) {
+      if (doubts_ > 0) --doubts_;
+    } else if (++doubts_ >= segment_.lost_after) {
+      restart();
+      ++restarts_;
+    }
+  }
+}
+
+}  // namespace relock::rfid

@@ -1,0 +1,76 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <deque>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "relock/core/tag.h"
+#include "relock/rfid/phase_filter.h"
+#include "relock/rfid/segment_pose_estimator.h"
+
+namespace relock::rfid {
+
+/// The per-read phase filter as a track beside a segment estimator: it
+/// buffers the reads, places each on the odometry of the last seconds,
+/// predicts by the odometry and updates by every reference-tag read, starts
+/// at each global fix and starts again from a segment estimate after
+/// `lost_after` net contradictions. One component for the RFID-only
+/// tracker's `[window] output = filtered` and the fused filter's
+/// `[fusion] rfid_source = filter`, so that both run the same filter.
+class PhaseFilterTrack {
+ public:
+  /// `mounts` may be empty when the recording carries them (set_mounts).
+  PhaseFilterTrack(const core::TagMap& tags, core::AntennaMounts mounts, const SegmentOptions& segment,
+                   const WindowOptions& window);
+  void set_mounts(const core::AntennaMounts& mounts) {
+    if (mounts_.empty()) mounts_ = mounts;
+  }
+  void add_reads(const std::vector<core::RfidRead>& reads) { reads_.insert(reads_.end(), reads.begin(), reads.end()); }
+  /// One odometry sample, after `estimator` took it (`estimate`: what it
+  /// returned for it).
+  void step(double t, const core::Pose2D& odometry, const std::optional<SegmentEstimate>& estimate,
+            const SegmentPoseEstimator& estimator);
+
+  bool live() const { return live_; }
+  const core::Pose2D& pose() const { return filter_.pose(); }
+  Eigen::Matrix3d covariance() const { return filter_.covariance(); }
+  /// Bumped at every (re)start: the filter's pose then rests on a segment
+  /// estimate, not on what it had before.
+  std::size_t starts() const { return starts_; }
+  /// The filter's pose marginal carried from a mark by the odometry alone,
+  /// with the filter's own process model (no read): what the filter would
+  /// hold now had no read come since. nullopt before a mark, or when the
+  /// filter started again since it.
+  std::optional<std::pair<core::Pose2D, Eigen::Matrix3d>> since_mark() const;
+  /// Marks now: since_mark() carries the present pose marginal from here.
+  void mark();
+  /// What was marked no longer stands (the fused cloud was moved): the next
+  /// pose weighs whole.
+  void unmark() { marked_.reset(); }
+
+  std::size_t reads_used() const { return used_; }
+  std::size_t reads_gated() const { return gated_; }
+  std::size_t restarts() const { return restarts_; }
+
+ private:
+  void predict(PhaseFilter& f, const core::Pose2D& step) const;
+
+  PhaseFilter filter_;
+  std::optional<PhaseFilter> marked_;  // the pose marginal at the mark, predicted only
+  std::size_t marked_starts_ = 0;
+  bool live_ = false;
+  SegmentOptions segment_;
+  WindowOptions window_;
+  std::vector<std::pair<std::string, Eigen::Vector3d>> references_;  // EPC, position (the filter's link index is the order)
+  core::AntennaMounts mounts_;
+  std::vector<core::RfidRead> reads_;
+  std::deque<core::TimedPose2D> history_;  // odometry samples of the last seconds
+  double scale_ = 1.0;
+  std::size_t used_ = 0, gated_ = 0, restarts_ = 0, starts_ = 0;
+  unsigned doubts_ = 0;  // segment estimates contradicting the filter, in excess of agreeing ones
+};
+
+}  // namespace relock::rfid

@@ -33,13 +33,14 @@ double after_1m(const Tracker& t, const core::Trajectory& truth) {
   return e && e->ate_mean_after_1m ? *e->ate_mean_after_1m : INFINITY;
 }
 
-Outcome track(const Recording& r, bool known_start, const std::vector<io::RawlogEvent>* events = nullptr) {
+Outcome track(const Recording& r, bool known_start, const std::vector<io::RawlogEvent>* events = nullptr,
+              const RfidTrackingOptions& ro = {}, const FusionOptions& fu = {}) {
   std::optional<core::Pose2D> start;
   if (known_start) start = r.truth.poses().front().pose;
   FilterOptions fo;
   ParticleFilterTracker lidar("lidar", r.grid, fo, start);
-  ParticleFilterTracker fused("fused", r.grid, fo, start, RfidFusion{r.tags, r.mounts, {}, {}});
-  RfidTracker rfid(r.tags, r.mounts, {}, start);
+  ParticleFilterTracker fused("fused", r.grid, fo, start, RfidFusion{r.tags, r.mounts, ro, fu});
+  RfidTracker rfid(r.tags, r.mounts, ro, start);
   for (const auto& e : events ? *events : r.events) {
     lidar.process(e);
     fused.process(e);
@@ -83,6 +84,34 @@ TEST(FusedTracker, AsGoodAsTheBetterSensorOnLabDesks) {
   const Outcome o = track(bundled("lab_desks"), true);
   EXPECT_LE(o.fused, 1.1 * std::min(o.lidar, o.rfid)) << "lidar " << o.lidar << " rfid " << o.rfid;
   EXPECT_GT(o.counts.used, 50u);
+}
+
+// The same with the phase filter on both sides ([window] output =
+// filtered for the RFID-only track, [fusion] rfid_source = filter for the
+// fused one). The RFID-only track is then far sharper than the lidar's
+// (0.29 against 1.42 cm), but the fused track does not follow it: 1.08 cm
+// (1.34 with the segment estimates; over filter seeds 1-4 1.09 against
+// 1.12 cm, within their scatter; docs/BENCHMARKS.md "The fused filter takes
+// the phase filter's information"). What holds: it is as good as the
+// lidar, and the poses weigh. The aim, fused <= 1.1 x the better sensor,
+// is DISABLED_ below until the fused filter gets there.
+Outcome track_with_phase_filter(const Recording& r) {
+  RfidTrackingOptions ro;
+  ro.window.output = "filtered";
+  FusionOptions fu;
+  fu.rfid_source = "filter";
+  return track(r, true, nullptr, ro, fu);
+}
+
+TEST(FusedTracker, WithThePhaseFilterAsGoodAsTheLidarOnLabDesks) {
+  const Outcome o = track_with_phase_filter(bundled("lab_desks"));
+  EXPECT_LE(o.fused, 1.1 * o.lidar) << "rfid " << o.rfid;
+  EXPECT_GT(o.counts.used, 50u);
+}
+
+TEST(FusedTracker, DISABLED_WithThePhaseFilterAsGoodAsTheBetterSensorOnLabDesks) {
+  const Outcome o = track_with_phase_filter(bundled("lab_desks"));
+  EXPECT_LE(o.fused, 1.1 * std::min(o.lidar, o.rfid)) << "lidar " << o.lidar << " rfid " << o.rfid;
 }
 
 // lab_o: a square room, the lidar's global start cannot tell its four

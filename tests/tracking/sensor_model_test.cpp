@@ -85,6 +85,15 @@ TEST(SensorModel, FusionOptionsRejectUnknownWaysToTakeASegmentPose) {
   o = FusionOptions{};
   o.unmeasured_std_xy = 0;
   EXPECT_THROW(o.validate("x.ini"), Error);
+  o = FusionOptions{};
+  o.rfid_source = "chain";
+  EXPECT_THROW(o.validate("x.ini"), Error);
+  // The phase filter's poses weigh with their own increment: the
+  // estimator's on top would not be of the same filter.
+  o.rfid_source = "filter";
+  EXPECT_NO_THROW(o.validate("x.ini"));
+  o.segment_information = "increment";
+  EXPECT_THROW(o.validate("x.ini"), Error);
 }
 
 }  // namespace

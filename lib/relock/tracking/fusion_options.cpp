@@ -14,6 +14,9 @@ void FusionOptions::bind(core::IniSection& s) {
            "increment: each segment weighs with what it adds to the estimator's prediction; channel: with what it "
            "adds to the last pose the filter weighed, carried by the filter's motion model; posterior: with its "
            "whole pose")
+      .add("rfid_source", rfid_source,
+           "segments: the RFID poses are the segment estimates; filter: the per-read phase filter's, each weighing "
+           "with the information gained since the last one weighed")
       .add("unmeasured_std_xy", unmeasured_std_xy, "m, an increment's std in a direction the segment did not measure")
       .add_degrees("unmeasured_std_yaw_deg", unmeasured_std_yaw, "an increment's heading std where it measured none")
       .add("anchor_on_filter", anchor_on_filter, "the RFID window is taken from the filter while they agree")
@@ -58,6 +61,12 @@ void FusionOptions::validate(const std::string& source) const {
   if (segment_information != "increment" && segment_information != "posterior" && segment_information != "channel")
     throw Error(source + ": [fusion] segment_information must be channel, increment or posterior, not '" + segment_information +
                 "'");
+  if (rfid_source != "segments" && rfid_source != "filter")
+    throw Error(source + ": [fusion] rfid_source must be segments or filter, not '" + rfid_source + "'");
+  // The filter's poses bring their own increment (rfid_source); taking
+  // another of it would count its information as missing twice.
+  if (rfid_source == "filter" && segment_information == "increment")
+    throw Error(source + ": [fusion] rfid_source = filter weighs its own increment: segment_information is posterior or channel");
   if (!(outlier_weight > 0 && outlier_weight < 1)) throw Error(source + ": [fusion] outlier_weight must be in (0, 1)");
   if (!(inject_fraction > 0 && inject_fraction <= 1)) throw Error(source + ": [fusion] inject_fraction must be in (0, 1]");
   if (!(suspect_ratio >= 0 && suspect_ratio < 1)) throw Error(source + ": [fusion] suspect_ratio must be in [0, 1)");

@@ -27,6 +27,16 @@ struct FusionOptions {
   // "Correlated segment poses" and "The fused filter and the propagated
   // window").
   std::string segment_information = "posterior";
+  // What the RFID poses are: "segments", the segment estimates; "filter",
+  // the per-read phase filter's pose at each accepted segment's time (the
+  // filter [window] output = filtered runs), weighing only the information
+  // it gained since the last pose the fused filter weighed: its pose
+  // marginal then, carried to now by the odometry alone with the phase
+  // filter's own process model, is the prior of the increment (its
+  // consecutive poses share their reads; whole, each would count them
+  // again). The gate, injections and the global fixes stay with the whole
+  // pose and the segments as before.
+  std::string rfid_source = "segments";
   double unmeasured_std_xy = 1.0;  // m: an increment's std where the segment added nothing
   double unmeasured_std_yaw = 30.0 * M_PI / 180;
   bool anchor_on_filter = false;   // the estimator takes its window from the filter while the two agree (the published loop; docs/BENCHMARKS.md)

@@ -21,6 +21,7 @@
 #include "relock/io/mrpt_motion_noise.h"
 #include "relock/lidar/icp_matcher.h"
 #include "relock/lidar/likelihood_grid.h"
+#include "relock/rfid/phase_filter_track.h"
 #include "relock/rfid/segment_pose_estimator.h"
 #include "relock/tracking/odometry_tracker.h"
 #include "relock/tracking/sensor_model.h"
@@ -60,6 +61,7 @@ struct ParticleFilterTracker::Impl {
     std::optional<core::PoseMeasurement> increment;  // what the segment adds to the estimator's prediction
   };
   std::unique_ptr<rfid::SegmentPoseEstimator> rfid;
+  std::unique_ptr<rfid::PhaseFilterTrack> phase;  // rfid_source = filter
   RfidFusion fusion;
   FusionCounts fc;
   std::vector<PendingPose> pending;
@@ -226,6 +228,7 @@ struct ParticleFilterTracker::Impl {
         },
         fraction);
     ++fc.injected;
+    if (phase) phase->unmark();  // likewise for the phase filter's poses
     channel.reset();  // the cloud is no longer what the RFID poses made it: the next weighs whole
   }
 
@@ -633,12 +636,24 @@ struct ParticleFilterTracker::Impl {
       return;
     }
     std::optional<core::PoseMeasurement> increment;
-    if (fusion.fusion.segment_information == "increment" && e.has_prediction) {
+    core::PoseMeasurement z = e.measurement();
+    if (phase && phase->live() && !e.global) {
+      // The phase filter's pose, weighing with what it gained since the
+      // pose weighed last (that one carried here by the phase filter's own
+      // process model, no read). Its first, or the first after it started
+      // again or an injection, weighs whole.
+      const auto& f = fusion.fusion;
+      z.pose = phase->pose();
+      z.covariance = phase->covariance();
+      if (const auto prior = phase->since_mark(); prior && f.segment_information != "channel")
+        increment = information_increment(z, prior->first, prior->second, f.unmeasured_std_xy, f.unmeasured_std_yaw);
+      phase->mark();
+    } else if (fusion.fusion.segment_information == "increment" && e.has_prediction) {
       const auto& f = fusion.fusion;
       increment = information_increment(e.measurement(), e.prediction, e.prediction_covariance, f.unmeasured_std_xy,
                                         f.unmeasured_std_yaw);
     }
-    pending.push_back({e.measurement(), odometry, e.global, increment});
+    pending.push_back({z, odometry, e.global, increment});
     // A filter that never updates (no valid scan yet) must not hoard them.
     if (pending.size() > 64) pending.erase(pending.begin());
   }
@@ -747,6 +762,8 @@ ParticleFilterTracker::ParticleFilterTracker(std::string name, std::shared_ptr<c
     m.fusion = *rfid;
     m.rfid = std::make_unique<rfid::SegmentPoseEstimator>(rfid->tags, rfid->mounts, rfid->rfid.segment, rfid->rfid.window,
                                                           rfid->rfid.global, start);
+    if (rfid->fusion.rfid_source == "filter")
+      m.phase = std::make_unique<rfid::PhaseFilterTrack>(rfid->tags, rfid->mounts, rfid->rfid.segment, rfid->rfid.window);
   }
   m.o = o;
   m.start = start;
@@ -795,7 +812,9 @@ void ParticleFilterTracker::process(const io::RawlogEvent& event) {
         m.estimate = m.mean();
       }
       if (m.rfid) {
-        if (auto e = m.rfid->add_odometry(o->sample.t, o->sample.pose)) m.on_segment(*e, o->sample.pose, o->sample.t);
+        const auto e = m.rfid->add_odometry(o->sample.t, o->sample.pose);
+        if (m.phase) m.phase->step(o->sample.t, o->sample.pose, e, *m.rfid);
+        if (e) m.on_segment(*e, o->sample.pose, o->sample.t);
         if (m.initialized && !m.pending.empty() && o->sample.t - m.last_update_t > m.fusion.fusion.max_wait_s)
           m.predict_and_apply(o->sample.t);
       }
@@ -809,6 +828,10 @@ void ParticleFilterTracker::process(const io::RawlogEvent& event) {
     if (m.rfid) {
       if (!m.rfid->has_mounts() && !r->antennas.empty()) m.rfid->set_mounts(r->antennas);
       m.rfid->add_reads(r->reads);
+      if (m.phase) {
+        if (!r->antennas.empty()) m.phase->set_mounts(r->antennas);
+        m.phase->add_reads(r->reads);
+      }
     }
   } else if (const auto* s = std::get_if<io::ScanEvent>(&event)) {
     // The filter's own copy: MRPT caches the scan's points inside the

@@ -49,7 +49,9 @@ struct FusionCounts {
 /// each accepted segment pose is carried to the filter's next update by the
 /// odometry, gated against the filter and weighed with a heavy tail
 /// (RobustPoseMeasurementModel); without scans for max_wait_s the filter
-/// predicts alone to take it. A global start seeds from the RFID fix, then
+/// predicts alone to take it (with `rfid_source = filter` the per-read
+/// phase filter's pose instead, weighing what it gained since the last one
+/// weighed). A global start seeds from the RFID fix, then
 /// the scans weigh. Lost and found injects around the RFID pose rather than
 /// over the free space, and so do inject_after consecutive rejected RFID
 /// poses. Scans that stop fitting where the filter is (a kidnap) make the

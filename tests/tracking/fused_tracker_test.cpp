@@ -93,8 +93,9 @@ TEST(FusedTracker, AsGoodAsTheBetterSensorOnLabDesks) {
 // (1.34 with the segment estimates; over filter seeds 1-4 1.09 against
 // 1.12 cm, within their scatter; docs/BENCHMARKS.md "The fused filter takes
 // the phase filter's information"). What holds: it is as good as the
-// lidar, and the poses weigh. The aim, fused <= 1.1 x the better sensor,
-// is DISABLED_ below until the fused filter gets there.
+// lidar, and the poses weigh. The aim, fused <= 1.1 x the better sensor
+// as AsGoodAsTheBetterSensorOnLabDesks asks, is not met yet: when it is,
+// this test should ask it.
 Outcome track_with_phase_filter(const Recording& r) {
   RfidTrackingOptions ro;
   ro.window.output = "filtered";
@@ -107,11 +108,6 @@ TEST(FusedTracker, WithThePhaseFilterAsGoodAsTheLidarOnLabDesks) {
   const Outcome o = track_with_phase_filter(bundled("lab_desks"));
   EXPECT_LE(o.fused, 1.1 * o.lidar) << "rfid " << o.rfid;
   EXPECT_GT(o.counts.used, 50u);
-}
-
-TEST(FusedTracker, DISABLED_WithThePhaseFilterAsGoodAsTheBetterSensorOnLabDesks) {
-  const Outcome o = track_with_phase_filter(bundled("lab_desks"));
-  EXPECT_LE(o.fused, 1.1 * std::min(o.lidar, o.rfid)) << "lidar " << o.lidar << " rfid " << o.rfid;
 }
 
 // lab_o: a square room, the lidar's global start cannot tell its four

@@ -139,7 +139,10 @@ class TagCompressor {
       b = Bin();
     }
     b.add(s);
+    ++added_;
   }
+
+  std::size_t added() const { return added_; }  // samples added so far
 
   TagReads finish(const std::string& epc) {
     for (const auto& b : open_)
@@ -158,6 +161,7 @@ class TagCompressor {
   std::vector<Bin> open_;
   std::vector<double> length_;  // each link's bin length, m
   std::vector<PhaseSample> out_;
+  std::size_t added_ = 0;
 };
 
 // A read placed on the trajectory by its port's mount, or nullopt.
@@ -243,10 +247,8 @@ std::map<std::string, TagReads> assemble_compressed_tag_reads(const std::vector<
   // One pass, no raw sample kept: 10^6 reads of a tag would otherwise take
   // ~110 MB, whose page faults cost more than the compression.
   std::map<std::string, TagCompressor> per_tag;
-  std::map<std::string, std::size_t> count;
   const std::string* last_epc = nullptr;
   TagCompressor* last = nullptr;
-  std::size_t* last_count = nullptr;
   std::size_t n_dropped = 0;
   for (const auto& r : reads) {
     // A reader reports a tag's reads in bursts: one lookup per burst. A tag
@@ -256,7 +258,7 @@ std::map<std::string, TagReads> assemble_compressed_tag_reads(const std::vector<
       auto it = per_tag.find(r.epc);
       if (it == per_tag.end()) it = per_tag.emplace(std::piecewise_construct, std::forward_as_tuple(r.epc),
                                                     std::forward_as_tuple(o)).first;
-      last_epc = &it->first, last = &it->second, last_count = &count[r.epc];
+      last_epc = &it->first, last = &it->second;
     }
     auto ps = place_read(r, trajectory, mounts);
     if (!ps) {
@@ -265,12 +267,13 @@ std::map<std::string, TagReads> assemble_compressed_tag_reads(const std::vector<
     }
     check_sample(r.epc, *ps);
     last->add(*ps, false);
-    ++*last_count;
   }
   if (dropped) *dropped = n_dropped;
-  if (raw_reads) *raw_reads = count;
   std::map<std::string, TagReads> out;
-  for (auto& [epc, c] : per_tag) out.emplace(epc, c.finish(epc));
+  for (auto& [epc, c] : per_tag) {
+    if (raw_reads) (*raw_reads)[epc] = c.added();
+    out.emplace(epc, c.finish(epc));
+  }
   return out;
 }
 

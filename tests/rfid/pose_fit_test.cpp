@@ -284,6 +284,7 @@ TEST(WindowSmoother, HelmertRecoversAPhaseVarianceFactorFromTheOdometryLinks) {
   // it sees them: the coupling is what the estimate divides by.
   for (auto& w : exact.odometry_information) w *= 100.0;
   exact.prior_information *= 100.0;
+  exact.variance_components = true;
   const double weighed_std = 0.1;  // curve_window's piece weights
   for (const double factor : {1.0, 4.0}) {
     std::mt19937 rng(23);

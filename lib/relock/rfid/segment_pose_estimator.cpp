@@ -577,6 +577,7 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
   pb.odometry_huber = wo_.odometry_huber;
   pb.travel_scale_std = wo_.travel_scale_std;
   pb.travel_scale_min_chi2 = wo_.travel_scale_min_chi2;
+  pb.variance_components = wo_.phase_variance == "odometry";
   WindowSolution sol = smooth_window(pb);
   // A wheel slip makes the robot cover less than its wheels say, or a
   // little more (a skid), never half or twice as much for a window: a

@@ -233,7 +233,7 @@ int levenberg_marquardt(const WindowProblem& pb, bool scaled, std::vector<core::
     }
     if (!improved) break;
   }
-  L.groups = true;  // the solution's statistics (smooth_window)
+  L.groups = pb.variance_components;  // the solution's statistics (smooth_window)
   linearize(pb, scaled, x, scale, L);
   L.groups = false;
   return it;
@@ -282,6 +282,7 @@ WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {
   double ss = 0.0;
   for (double v : L.e) ss += v * v;
   out.rms = L.e.empty() ? 0.0 : std::sqrt(ss / static_cast<double>(L.e.size()));
+  if (!pb.variance_components) return out;
   // The groups' chi^2 and redundancy (Helmert): Q H_g's trace is what the
   // solution took from group g; the phases' part of H is the Schur
   // complement of their offsets, whose elimination takes one more each.
@@ -294,7 +295,6 @@ WindowSolution smooth_window(const WindowProblem& pb, int max_iterations) {
   const double offsets = static_cast<double>(std::count(used.begin(), used.end(), 1));
   out.phase_redundancy = static_cast<double>(L.e.size()) - offsets - QHp.trace();
   out.odometry_phase_coupling = (QHo * QHp).trace();
-  out.odometry_prior_coupling = (QHo * (full * L.H_prior)).trace();
   return out;
 }
 

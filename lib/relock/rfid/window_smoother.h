@@ -44,6 +44,10 @@ struct WindowProblem {
   // anchor by the odometry, in the anchor's frame (the part of `antenna`
   // that the scale stretches; the mount's offset does not stretch).
   std::vector<Eigen::Vector2d> read_travel;
+  // The groups' statistics of the solution (WindowSolution's phase_chi2 ...
+  // odometry_phase_coupling), for a variance-component estimate: a few
+  // products of the window's full matrices, so only when asked.
+  bool variance_components = false;
 };
 
 struct WindowSolution {
@@ -55,7 +59,8 @@ struct WindowSolution {
   double travel_scale_std = 0.0;  // its marginal std (0 without the unknown)
   double travel_scale_chi2 = 0.0;  // the score test's statistic (travel_scale_std > 0 in the problem)
   // The two groups' residuals at the solution, for a variance-component
-  // estimate (phase_variance_factor): each group's chi^2 (sum of its terms'
+  // estimate (phase_variance_factor; WindowProblem::variance_components,
+  // else 0): each group's chi^2 (sum of its terms'
   // squared Mahalanobis distances at the weights used) and redundancy
   // (its terms less what the solution took from them: n - tr(H^-1 H_group);
   // the phases' n less one offset per piece), and how strongly a phase
@@ -63,7 +68,6 @@ struct WindowSolution {
   double phase_chi2 = 0.0, phase_redundancy = 0.0;
   double odometry_chi2 = 0.0, odometry_redundancy = 0.0;
   double odometry_phase_coupling = 0.0;
-  double odometry_prior_coupling = 0.0;  // tr(Q H_o Q H_prior)
 };
 
 /// Helmert's variance-component equation of the odometry group, solved for

@@ -3,11 +3,10 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <map>
-#include <string>
 
 #include "relock/rfid/phase_filter.h"
 #include "relock/rfid/phase_model.h"
+#include "relock/rfid/reference_tags.h"
 
 namespace relock::eval {
 
@@ -20,9 +19,7 @@ std::vector<Eigen::Matrix3d> causal_pose_bound(const core::Trajectory& truth, co
   std::vector<const core::RfidRead*> sorted;
   for (const auto& r : reads) sorted.push_back(&r);
   std::stable_sort(sorted.begin(), sorted.end(), [](const auto* a, const auto* b) { return a->t < b->t; });
-  std::map<std::string, std::size_t> reference;
-  for (std::size_t i = 0; i < tags.tags().size(); ++i)
-    if (tags.tags()[i].role == core::TagRole::kReference && tags.tags()[i].has_xy()) reference[tags.tags()[i].epc] = i;
+  const rfid::ReferenceTags refs(tags);
 
   // The filter's covariance, linearized at the truth, is the bound.
   rfid::PhaseFilter filter(o.max_gap_s, o.max_gap_m);
@@ -41,20 +38,19 @@ std::vector<Eigen::Matrix3d> causal_pose_bound(const core::Trajectory& truth, co
     // The reads up to this pose's time, each at its own antenna position.
     for (; next < sorted.size() && sorted[next]->t <= poses[k].t; ++next) {
       const core::RfidRead& r = *sorted[next];
-      const auto ref = reference.find(r.epc);
+      const int ref = refs.index(r.epc);
       const core::AntennaMount* m = core::find_antenna(mounts, r.antenna);
       const auto at = truth.interpolate(r.t);
-      if (ref == reference.end() || !m || !at) continue;
-      const core::Tag& tag = tags.tags()[ref->second];
+      if (ref < 0 || !m || !at) continue;
       rfid::PhaseObservation obs;
-      obs.tag = ref->second;
+      obs.tag = static_cast<std::size_t>(ref);
       obs.port = r.antenna;
       obs.freq = r.freq;
       obs.t = r.t;
       const core::Pose2D lever = core::relative(core::compose(*at, {m->x, m->y, m->yaw}), poses[k].pose);
       obs.lever = {lever.x, lever.y};
       obs.antenna_z = m->z;
-      obs.tag_position = {*tag.x, *tag.y, tag.z.value_or(0.0)};
+      obs.tag_position = refs.position(static_cast<std::size_t>(ref));
       obs.wavenumber = rfid::round_trip_wavenumber(r.freq);
       obs.variance = o.phase_std * o.phase_std;
       filter.update(obs, false);

@@ -13,11 +13,7 @@ PhaseFilterTrack::PhaseFilterTrack(const core::TagMap& tags, core::AntennaMounts
                                    const WindowOptions& window)
     : filter_(segment.max_gap_s, segment.max_gap_m, window.multipath_correlation_m,
               window.filter_offset_std * window.filter_offset_std),
-      segment_(segment), window_(window), mounts_(std::move(mounts)) {
-  for (const auto& tag : tags.tags())
-    if (tag.role == core::TagRole::kReference && tag.has_xy())
-      references_.emplace_back(tag.epc, Eigen::Vector3d(*tag.x, *tag.y, tag.z.value_or(0.0)));
-}
+      segment_(segment), window_(window), refs_(tags), mounts_(std::move(mounts)) {}
 
 void PhaseFilterTrack::predict(PhaseFilter& f, const core::Pose2D& step) const {
   const double ds = std::hypot(step.x, step.y);
@@ -79,10 +75,9 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
   predict(filter_, step);
   if (marked_) predict(*marked_, step);
   for (const auto& r : now) {
-    std::size_t tag = 0;
-    while (tag < references_.size() && references_[tag].first != r.epc) ++tag;
+    const int tag = refs_.index(r.epc);
     const core::AntennaMount* m = core::find_antenna(mounts_, r.antenna);
-    if (tag == references_.size() || !m || r.t < history_.front().t) continue;
+    if (tag < 0 || !m || r.t < history_.front().t) continue;
     // The read's pose by the odometry between the samples around it, in this one's frame.
     std::size_t k = history_.size() - 1;
     while (k > 0 && history_[k].t > r.t) --k;
@@ -94,13 +89,13 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
     const core::Pose2D at = scale_travel(core::relative(odo_at, odometry), scale_);
     const core::Pose2D a = core::compose(at, {m->x, m->y, m->yaw});
     PhaseObservation obs;
-    obs.tag = tag;
+    obs.tag = static_cast<std::size_t>(tag);
     obs.port = r.antenna;
     obs.freq = r.freq;
     obs.t = r.t;
     obs.lever = {a.x, a.y};
     obs.antenna_z = m->z;
-    obs.tag_position = references_[tag].second;
+    obs.tag_position = refs_.position(static_cast<std::size_t>(tag));
     obs.wavenumber = round_trip_wavenumber(r.freq);
     obs.phase = r.phase;
     obs.variance = window_.phase_std * window_.phase_std;

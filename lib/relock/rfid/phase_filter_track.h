@@ -9,6 +9,7 @@
 
 #include "relock/core/tag.h"
 #include "relock/rfid/phase_filter.h"
+#include "relock/rfid/reference_tags.h"
 #include "relock/rfid/segment_pose_estimator.h"
 
 namespace relock::rfid {
@@ -64,7 +65,7 @@ class PhaseFilterTrack {
   bool live_ = false;
   SegmentOptions segment_;
   WindowOptions window_;
-  std::vector<std::pair<std::string, Eigen::Vector3d>> references_;  // EPC, position (the filter's link index is the order)
+  ReferenceTags refs_;  // their numbers are the filter's tag indices
   core::AntennaMounts mounts_;
   std::vector<core::RfidRead> reads_;
   std::deque<core::TimedPose2D> history_;  // odometry samples of the last seconds

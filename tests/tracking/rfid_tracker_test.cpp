@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 
+#include "relock/core/error.h"
 #include "relock/eval/trajectory_metrics.h"
 #include "relock/io/antennas_ini.h"
 #include "relock/io/rawlog_reader.h"
@@ -180,6 +181,57 @@ TEST(RfidTracker, StrongMultipathMeasuredFromTheRssiWeighsLess) {
   ASSERT_TRUE(em && ef && em->ate_mean_after_1m && ef->ate_mean_after_1m);
   EXPECT_LT(*em->ate_mean_after_1m, *ef->ate_mean_after_1m);
   EXPECT_DOUBLE_EQ(em->coverage, 1.0);
+}
+
+// [window] filter_rssi_multipath: the phase filter's reads weigh with the
+// multipath variance their RSSI measures, as the window's pieces do. At
+// rho = 0.99 the filter's reads weighing phase_std alone bend the filtered
+// track to fit the multipath (10 seeds, docs/BENCHMARKS.md: 8.1 cm; 6.7 cm
+// with each link's RSSI, 5.0 cm with the window's mean and 0.15 m
+// correlation; here, seed 1 from the true start: 6.5, 5.3 and 6.2 cm with
+// the default correlation). Only the filter's weights differ between the
+// runs, so the window's segment estimates are the same. Where there is no
+// multipath the RSSI measures none beyond rssi_noise_db (the simulator's
+// 2 dB shadowing): the reads weigh as before, the tracks agree. A filter
+// weighing the window's RSSI needs the window to measure it.
+TEST(RfidTracker, FilteredReadsWeighWithTheMultipathTheirRssiMeasures) {
+  RfidTrackingOptions off, link;
+  off.window.output = link.window.output = "filtered";
+  off.window.rssi_multipath = link.window.rssi_multipath = true;
+  link.window.filter_rssi_multipath = "link";
+  RfidTrackingOptions window = off;
+  window.window.filter_rssi_multipath = "window";
+  {
+    sim::Scenario s = sim::Scenario::load(std::string(RELOCK_SOURCE_DIR) + "/config/lab_o.ini",
+                                          {"rfid.rho=0.99", "lidar.enabled=false", "scenario.seed=1"});
+    const auto out = sim::simulate(s, test::temp_dir("rfid_rho099_filter"));
+    const Recording r = load(out.rawlog.substr(0, out.rawlog.size() - 7));
+    const auto a = track(r, true, nullptr, off), b = track(r, true, nullptr, link), c = track(r, true, nullptr, window);
+    const auto ea = eval::trajectory_errors(a->trajectory(), r.truth), eb = eval::trajectory_errors(b->trajectory(), r.truth);
+    const auto ec = eval::trajectory_errors(c->trajectory(), r.truth);
+    ASSERT_TRUE(ea && eb && ec && ea->ate_mean_after_1m && eb->ate_mean_after_1m && ec->ate_mean_after_1m);
+    EXPECT_LT(*eb->ate_mean_after_1m, *ea->ate_mean_after_1m);
+    EXPECT_LT(*ec->ate_mean_after_1m, *ea->ate_mean_after_1m);
+    EXPECT_GT(b->filter_reads(), 5000u);
+    ASSERT_EQ(a->estimates().size(), b->estimates().size());
+    for (std::size_t i = 0; i < a->estimates().size(); ++i) EXPECT_EQ(a->estimates()[i].pose.x, b->estimates()[i].pose.x);
+  }
+  {
+    sim::Scenario s = sim::Scenario::load(std::string(RELOCK_SOURCE_DIR) + "/config/lab_o.ini",
+                                          {"rfid.rho=0", "lidar.enabled=false", "scenario.seed=1", "path.length=4"});
+    const auto out = sim::simulate(s, test::temp_dir("rfid_rho0_filter"));
+    const Recording r = load(out.rawlog.substr(0, out.rawlog.size() - 7));
+    const auto a = track(r, true, nullptr, off), b = track(r, true, nullptr, link);
+    const auto ea = eval::trajectory_errors(a->trajectory(), r.truth), eb = eval::trajectory_errors(b->trajectory(), r.truth);
+    ASSERT_TRUE(ea && eb && ea->ate_mean_after_1m && eb->ate_mean_after_1m);
+    EXPECT_NEAR(*eb->ate_mean_after_1m, *ea->ate_mean_after_1m, 0.1 * *ea->ate_mean_after_1m);
+  }
+  RfidTrackingOptions window_without = off;
+  window_without.window.rssi_multipath = false;
+  window_without.window.filter_rssi_multipath = "window";
+  EXPECT_THROW(window_without.window.validate("x.ini"), Error);
+  window_without.window.filter_rssi_multipath = "lnk";
+  EXPECT_THROW(window_without.window.validate("x.ini"), Error);
 }
 
 // [window] output = smoothed: each pose as the window left it, about 1 m

@@ -36,6 +36,26 @@ void PhaseFilterTrack::mark() {
   marked_starts_ = starts_;
 }
 
+double PhaseFilterTrack::link_multipath_variance(const core::RfidRead& r, int tag, const core::AntennaMount& m,
+                                                 const core::Pose2D& antenna) {
+  // The link's own multipath from its RSSI over its last window of travel,
+  // across its gaps: a piece at a strong reflector is short (the fades
+  // split it) and its own spread sees little of a ripple of 0.3-1 m.
+  LinkRssi& l = link_rssi_[{tag, r.antenna, r.freq}];
+  const core::Pose2D w = core::compose(filter_.pose(), antenna);
+  const Eigen::Vector2d here(w.x, w.y);
+  if (!l.reads.empty()) l.travel += (here - l.last).norm();
+  l.last = here;
+  const Eigen::Vector3d t = refs_.position(static_cast<std::size_t>(tag));
+  l.reads.push_back({l.travel, {r.rssi, Eigen::Vector3d(t.x() - w.x, t.y() - w.y, t.z() - m.z).norm(),
+                                core::wrap_to_pi(std::atan2(t.y() - w.y, t.x() - w.x) - w.yaw)}});
+  while (!l.reads.empty() && l.reads.front().first < l.travel - window_.length_m) l.reads.pop_front();
+  thread_local std::vector<RssiSample> rs;
+  rs.clear();
+  for (const auto& [travel, sample] : l.reads) rs.push_back(sample);
+  return multipath_phase_variance(rs, m.beam_width, window_.rssi_noise_db);
+}
+
 void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::optional<SegmentEstimate>& e,
                             const SegmentPoseEstimator& estimator) {
   // A read above this innovation (chi^2, 1 dof, 99.9 %) is left out: a
@@ -98,7 +118,11 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
     obs.tag_position = refs_.position(static_cast<std::size_t>(tag));
     obs.wavenumber = round_trip_wavenumber(r.freq);
     obs.phase = r.phase;
+    // [window] filter_rssi_multipath: the multipath the RSSI measures on top
+    // of the phase noise, as the window weighs its pieces.
     obs.variance = window_.phase_std * window_.phase_std;
+    if (window_.filter_rssi_multipath == "window") obs.variance += estimator.window_multipath_variance();
+    if (window_.filter_rssi_multipath == "link") obs.variance += link_multipath_variance(r, tag, *m, a);
     (filter_.update(obs, true, kReadGateChi2) ? used_ : gated_)++;
   }
   filter_.drop_stale(t);

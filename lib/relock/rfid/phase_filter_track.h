@@ -2,12 +2,15 @@
 
 #include <Eigen/Core>
 #include <deque>
+#include <map>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
 #include "relock/core/tag.h"
+#include "relock/rfid/multipath.h"
 #include "relock/rfid/phase_filter.h"
 #include "relock/rfid/reference_tags.h"
 #include "relock/rfid/segment_pose_estimator.h"
@@ -69,6 +72,16 @@ class PhaseFilterTrack {
   core::AntennaMounts mounts_;
   std::vector<core::RfidRead> reads_;
   std::deque<core::TimedPose2D> history_;  // odometry samples of the last seconds
+  // [window] filter_rssi_multipath = link: each link's reads over its last
+  // window length_m of antenna travel (the travel at the read, and the read
+  // as multipath_phase_variance takes it), and where the antenna was last.
+  struct LinkRssi {
+    std::deque<std::pair<double, RssiSample>> reads;
+    double travel = 0.0;
+    Eigen::Vector2d last = Eigen::Vector2d::Zero();
+  };
+  std::map<std::tuple<int, int, double>, LinkRssi> link_rssi_;
+  double link_multipath_variance(const core::RfidRead& r, int tag, const core::AntennaMount& m, const core::Pose2D& antenna);
   double scale_ = 1.0;
   std::size_t used_ = 0, gated_ = 0, restarts_ = 0, starts_ = 0;
   unsigned doubts_ = 0;  // segment estimates contradicting the filter, in excess of agreeing ones

@@ -100,6 +100,9 @@ void WindowOptions::bind(core::IniSection& s) {
            "the rfid tracker's trajectory: causal (each pose as estimated then) | filtered (causal: a per-read "
            "phase filter started and kept in check by the segment estimates) | smoothed (fixed-lag: each pose once "
            "the window no longer moves it)")
+      .add("filter_rssi_multipath", filter_rssi_multipath,
+           "filtered: the reads' multipath variance from the RSSI, added to phase_std_rad^2: off | window (the last "
+           "joint window's, needs rssi_multipath) | link (each link's RSSI over its last length_m of travel)")
       .add("filter_offset_std_rad", filter_offset_std,
            "filtered: > 0, multipath as each phase piece's offset wandering by this, rad per sqrt(m) of antenna "
            "travel (the reads then white); 0: reads share their error over multipath_correlation_m");
@@ -123,6 +126,10 @@ void WindowOptions::validate(const std::string& source) const {
   if (!(odometry_huber >= 0)) throw Error(source + ": [window] odometry_huber must be >= 0");
   if (!(travel_scale_std >= 0)) throw Error(source + ": [window] travel_scale_std must be >= 0");
   if (!(travel_scale_min_chi2 >= 0)) throw Error(source + ": [window] travel_scale_min_chi2 must be >= 0");
+  if (filter_rssi_multipath != "off" && filter_rssi_multipath != "window" && filter_rssi_multipath != "link")
+    throw Error(source + ": [window] filter_rssi_multipath: '" + filter_rssi_multipath + "' is not off, window or link");
+  if (filter_rssi_multipath == "window" && !rssi_multipath)
+    throw Error(source + ": [window] filter_rssi_multipath = window needs rssi_multipath = true (the window's RSSI)");
   if (!(filter_offset_std >= 0)) throw Error(source + ": [window] filter_offset_std_rad must be >= 0");
   if (output != "causal" && output != "smoothed" && output != "filtered")
     throw Error(source + ": [window] output: '" + output + "' is not causal, smoothed or filtered");
@@ -568,11 +575,13 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
   }
   pb.n_pieces = st.n_pieces;
   std::vector<double> multipath = st.multipath_variance;
-  if (wo_.rssi_multipath && wo_.rssi_multipath_scope == "window") {
+  double window_multipath = 0.0;
+  if (wo_.rssi_multipath) {
     double reads = 0.0, sum = 0.0;
     for (std::size_t p = 0; p < st.n_pieces; ++p) reads += piece_reads[p], sum += piece_reads[p] * multipath[p];
-    std::fill(multipath.begin(), multipath.end(), reads > 0 ? sum / reads : 0.0);
+    window_multipath = reads > 0 ? sum / reads : 0.0;
   }
+  if (wo_.rssi_multipath && wo_.rssi_multipath_scope == "window") std::fill(multipath.begin(), multipath.end(), window_multipath);
   pb.piece_weight = piece_weights(piece_reads, st.travel, wo_.multipath_correlation_m, &multipath, phase_variance_factor_);
   pb.odometry_huber = wo_.odometry_huber;
   pb.travel_scale_std = wo_.travel_scale_std;
@@ -619,6 +628,7 @@ bool SegmentPoseEstimator::smooth(const core::Pose2D& current_guess, SegmentEsti
   cov_ = cov;
   travel_scale_ = sol.travel_scale;
   travel_scale_std_ = sol.travel_scale_std;
+  window_multipath_variance_ = window_multipath;
   scaled_path_.setZero();
   counts_.travel_scaled += sol.travel_scale_std > 0;
   est.pose = sol.poses.back();

@@ -150,6 +150,16 @@ struct WindowOptions {
   // multipath_correlation_m instead. Default 0: lab_desks' position is
   // worse with it (docs/BENCHMARKS.md).
   double filter_offset_std = 0.0;
+  // "filtered": the reads' multipath variance from the RSSI, added to
+  // phase_std^2 as the joint window adds it to its pieces': "window" (the
+  // last joint window's mean over its pieces by their reads; needs
+  // rssi_multipath), "link" (each link's own RSSI over its last length_m of
+  // antenna travel, across its gaps), or "off". Why: at a strongly
+  // reflecting site (rho ~ 1) the filter's reads weighing phase_std alone
+  // bend the track to fit the multipath (lab_o at rho = 0.99: 8.1 cm).
+  // Default off: it costs lab_desks and lab_o's heading (docs/BENCHMARKS.md,
+  // "Issue 8, sixth pass").
+  std::string filter_rssi_multipath = "off";
 
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;
@@ -224,6 +234,10 @@ class SegmentPoseEstimator {
   /// The pose at the newest odometry sample (valid when localized).
   core::Pose2D pose() const;
   Eigen::Matrix3d covariance() const { return cov_; }
+  /// The multipath phase variance (rad^2) the last joint window measured
+  /// from its RSSI, the mean over its pieces by their reads ([window]
+  /// rssi_multipath; 0 without): what a per-read filter adds to its reads'.
+  double window_multipath_variance() const { return window_multipath_variance_; }
   /// Times and poses of the samples the last global fix placed (from its
   /// search start to now): the path before the fix, for a trajectory.
   const std::vector<core::TimedPose2D>& fixed_path() const { return fixed_path_; }
@@ -312,6 +326,7 @@ class SegmentPoseEstimator {
   std::size_t suspect_start_ = 0;
   Eigen::Matrix3d cov_ = Eigen::Matrix3d::Identity();
   double travel_scale_ = 1.0;  // the last window's travel scale: new samples are dead-reckoned with it
+  double window_multipath_variance_ = 0.0;  // window_multipath_variance()
   // [window] phase_variance = odometry: the pooled Helmert sums (forgotten
   // over the horizon's travel), the travel at the last window, and the
   // factor the next window's phases weigh with.

@@ -462,8 +462,10 @@ int run(int argc, char** argv) {
       std::printf("        phase variance factor at the end %.2f (phase std %.3f rad)\n", rfid.counts().phase_variance_factor,
                   o.window.phase_std * std::sqrt(rfid.counts().phase_variance_factor));
     if (o.window.output == "filtered")
-      std::printf("        phase filter: %zu reads taken, %zu gated out, %zu restarts from a segment estimate\n",
-                  rfid.filter_reads(), rfid.filter_gated(), rfid.filter_restarts());
+      std::printf("        phase filter: %zu reads taken, %zu gated out, %zu restarts from a segment estimate, "
+                  "%zu suspicions; estimator: %zu checks (%zu moved the track)\n",
+                  rfid.filter_reads(), rfid.filter_gated(), rfid.filter_restarts(), rfid.filter_suspicions(),
+                  rfid.counts().checks, rfid.counts().checks_moved);
     if (std::isfinite(om)) odo_err.push_back(om);
     if (std::isfinite(em)) rfid_err.push_back(em);
     if (er) rfid_yaw.push_back(er->yaw_rmse_deg);

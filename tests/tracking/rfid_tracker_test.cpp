@@ -110,9 +110,10 @@ TEST(RfidTracker, LabDesksBeatsOdometryTenfold) {
 // recording goes on or stops there.
 TEST(RfidTracker, FilteredOutputIsCausalAndFollowsThePhasesCloserThanTheChain) {
   const Recording& r = bundled("lab_desks");
-  RfidTrackingOptions filtered;
+  RfidTrackingOptions filtered, chain_options;
   filtered.window.output = "filtered";
-  const auto chain = track(r, true);
+  chain_options.window.output = "causal";
+  const auto chain = track(r, true, nullptr, chain_options);
   const auto f = track(r, true, nullptr, filtered);
   const auto ec = eval::trajectory_errors(chain->trajectory(), r.truth);
   const auto ef = eval::trajectory_errors(f->trajectory(), r.truth);
@@ -120,6 +121,8 @@ TEST(RfidTracker, FilteredOutputIsCausalAndFollowsThePhasesCloserThanTheChain) {
   EXPECT_LT(*ef->ate_mean_after_1m, 0.8 * *ec->ate_mean_after_1m);
   EXPECT_LT(ef->yaw_rmse_deg, 0.8 * ec->yaw_rmse_deg);
   EXPECT_GT(f->filter_reads(), 10000u);
+  // Its reads never contradicted it (no check asked for: a false alarm).
+  EXPECT_EQ(f->filter_suspicions(), 0u);
   EXPECT_DOUBLE_EQ(ef->coverage, 1.0);
   // The segment estimates (the fused filter's input) are the chain's.
   ASSERT_EQ(f->estimates().size(), chain->estimates().size());
@@ -140,6 +143,29 @@ TEST(RfidTracker, FilteredOutputIsCausalAndFollowsThePhasesCloserThanTheChain) {
   EXPECT_EQ(differ, 0u);
 }
 
+// lab_kidnap: 30 s in, the robot is carried 3 m to the other lane; the
+// odometry does not see it. At the pose the filter holds, its reads then
+// come from tags behind its antennas or beyond their reach (seed 1: 99 %
+// of them in the first second, against 0.2-1.6 % at the right pose on the
+// simulated sites), so it asks the estimator for a check, and ~0.5 m of path (2.5 s)
+// of the irregular tag field places the robot: 10 seeds back within
+// 2.45-2.65 s (docs/BENCHMARKS.md). The segment chain alone waits for
+// lost_after contradicting segments, then local searches around the
+// dead-reckoned pose, which a 3 m lift defeats: 21-40 s.
+TEST(RfidTracker, AKidnappedFilterHasItsTrackCheckedAndIsBackWithinSeconds) {
+  const Recording& r = bundled("lab_kidnap");
+  RfidTrackingOptions filtered, chain_options;
+  filtered.window.output = "filtered";
+  chain_options.window.output = "causal";
+  const auto f = track(r, true, nullptr, filtered), chain = track(r, true, nullptr, chain_options);
+  const double tk = r.truth.start_time() + 30.0;
+  EXPECT_LE(eval::time_to_recover(f->trajectory(), r.truth, tk, r.truth.end_time(), 0.3), 5.0);
+  EXPECT_GT(eval::time_to_recover(chain->trajectory(), r.truth, tk, r.truth.end_time(), 0.3), 5.0);
+  EXPECT_GE(f->filter_suspicions(), 1u);
+  EXPECT_GE(f->counts().checks_moved, 1u);
+  EXPECT_EQ(chain->counts().checks, 0u);
+}
+
 // [window] odometry_covariance = propagated: the odometry between anchors
 // weighs by its covariance propagated along the samples, so that the
 // window cannot slide the path sideways without turning it (the sideways
@@ -152,6 +178,8 @@ TEST(RfidTracker, PropagatedOdometryCovarianceTracksLabDesksCloser) {
   RfidTrackingOptions diagonal, propagated;
   diagonal.window.odometry_covariance = "diagonal";
   propagated.window.odometry_covariance = "propagated";
+  // The window's model, measured on the segment chain's track.
+  diagonal.window.output = propagated.window.output = "causal";
   const auto d = track(r, true, nullptr, diagonal), p = track(r, true, nullptr, propagated);
   const auto ed = eval::trajectory_errors(d->trajectory(), r.truth), ep = eval::trajectory_errors(p->trajectory(), r.truth);
   ASSERT_TRUE(ed && ep && ed->ate_mean_after_1m && ep->ate_mean_after_1m);
@@ -185,13 +213,14 @@ TEST(RfidTracker, StrongMultipathMeasuredFromTheRssiWeighsLess) {
 // [window] output = smoothed: each pose as the window left it, about 1 m
 // of travel after the causal estimate (the heading then has the next
 // segments' reads and the path's direction to them). The causal track is
-// the same as without the option; the smoothed one lags until the
+// the same as with output = causal; the smoothed one lags until the
 // recording ends, then covers it.
 TEST(RfidTracker, SmoothedOutputSettlesEachPoseOnceTheWindowHasPassedIt) {
   const Recording& r = bundled("lab_o");
-  RfidTrackingOptions o;
+  RfidTrackingOptions o, causal_options;
   o.window.output = "smoothed";
-  const auto causal = track(r, true);
+  causal_options.window.output = "causal";
+  const auto causal = track(r, true, nullptr, causal_options);
   RfidTracker t(r.tags, r.mounts, o, r.truth.poses().front().pose);
   for (const auto& e : r.events) t.process(e);
   ASSERT_FALSE(t.smoothed_trajectory().empty());

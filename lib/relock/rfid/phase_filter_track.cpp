@@ -4,18 +4,22 @@
 #include <algorithm>
 #include <cmath>
 
+#include "relock/rfid/global_start.h"
 #include "relock/rfid/phase_model.h"
 #include "relock/rfid/window_smoother.h"
 
 namespace relock::rfid {
 
 PhaseFilterTrack::PhaseFilterTrack(const core::TagMap& tags, core::AntennaMounts mounts, const SegmentOptions& segment,
-                                   const WindowOptions& window)
+                                   const WindowOptions& window, const GlobalStartOptions& global)
     : filter_(segment.max_gap_s, segment.max_gap_m, window.multipath_correlation_m,
               window.filter_offset_std * window.filter_offset_std),
-      segment_(segment), window_(window), refs_(tags), mounts_(std::move(mounts)) {}
+      segment_(segment), window_(window), global_(global), refs_(tags), mounts_(std::move(mounts)) {}
 
 void PhaseFilterTrack::predict(PhaseFilter& f, const core::Pose2D& step) const {
+  // Per metre of the robot's travel. The estimator's covariance counts the
+  // farthest antenna's arc of a turn as travel too; the same here was within
+  // the seeds' scatter but not better everywhere (docs/BENCHMARKS.md).
   const double ds = std::hypot(step.x, step.y);
   f.predict(step, segment_.odometry_std_xy * segment_.odometry_std_xy * ds,
             segment_.odometry_std_yaw * segment_.odometry_std_yaw * ds,
@@ -36,6 +40,27 @@ void PhaseFilterTrack::mark() {
   marked_starts_ = starts_;
 }
 
+bool PhaseFilterTrack::contradicted(double t) {
+  while (!verdicts_.empty() && verdicts_.front().t < t - segment_.max_gap_s) verdicts_.pop_front();
+  // At the right pose few reads come from out of reach (0.2-1.6 % on the
+  // simulated sites) and 0.1 % fail the gate by chance, more where a
+  // reflection or a slip makes one link's reads fail together. When most
+  // reads fail, on more tags than min_tags, over the time a piece lives
+  // without a taken read (max_gap_s), the pose is wrong for every link:
+  // after lab_kidnap's 3 m lift 99 % of them do (seed 1, first second).
+  std::size_t bad = 0;
+  std::vector<std::size_t> tags;
+  for (const auto& v : verdicts_)
+    if (v.contradicts) {
+      ++bad;
+      if (std::find(tags.begin(), tags.end(), v.tag) == tags.end()) tags.push_back(v.tag);
+    }
+  if (2 * bad <= verdicts_.size() || tags.size() <= segment_.min_tags) return false;
+  verdicts_.clear();  // one suspicion per contradiction
+  ++suspicions_;
+  return true;
+}
+
 void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::optional<SegmentEstimate>& e,
                             const SegmentPoseEstimator& estimator) {
   // A read above this innovation (chi^2, 1 dof, 99.9 %) is left out: a
@@ -45,6 +70,8 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
   const core::Pose2D prev_odo = history_.empty() ? odometry : history_.back().pose;
   // The odometry of the last seconds: an RFID batch may come after the
   // sample that covers its reads' times, and its reads are placed on it.
+  // Not a tuning: it need only exceed a reader's batch delay (an older read
+  // is skipped); any longer history gives the same track.
   constexpr double kHistoryS = 2.0;
   history_.push_back({t, odometry});
   while (history_.size() > 2 && history_.front().t < t - kHistoryS) history_.pop_front();
@@ -53,8 +80,11 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
     filter_.reset(estimator.pose(), estimator.covariance());
     live_ = true;
     doubts_ = 0;
+    verdicts_.clear();
+    checking_ = false;
     ++starts_;
   };
+  suspects_ = false;
   std::vector<core::RfidRead> now;
   {
     // Reads up to this sample go now; later ones wait for the next.
@@ -99,9 +129,24 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
     obs.wavenumber = round_trip_wavenumber(r.freq);
     obs.phase = r.phase;
     obs.variance = window_.phase_std * window_.phase_std;
-    (filter_.update(obs, true, kReadGateChi2) ? used_ : gated_)++;
+    // Out of reach: behind the antenna (a patch's back lobe is 15-25 dB
+    // down each way, its range a tenth of the front's) or beyond 1.5 times
+    // the detection model's range (the global start's own bound for a tag
+    // that was read).
+    const core::Pose2D antenna = core::compose(filter_.pose(), {a.x, a.y, a.yaw});
+    const Eigen::Vector2d to_tag(obs.tag_position.x() - antenna.x, obs.tag_position.y() - antenna.y);
+    const bool out_of_reach = to_tag.dot(Eigen::Vector2d(std::cos(antenna.yaw), std::sin(antenna.yaw))) < 0 ||
+                              to_tag.norm() > 1.5 * global_.read_range_m;
+    const bool taken = filter_.update(obs, true, kReadGateChi2);
+    (taken ? used_ : gated_)++;
+    verdicts_.push_back({r.t, obs.tag, out_of_reach || !taken});
   }
   filter_.drop_stale(t);
+  // One suspicion until the estimator's check of it comes back (a global
+  // estimate, whatever its outcome) or the filter starts again.
+  if (e && e->global) checking_ = false;
+  suspects_ = !checking_ && contradicted(t);
+  checking_ = checking_ || suspects_;
   if (e && e->accepted) {
     // The segment estimates keep the filter in check: where they disagree
     // with it beyond the estimator's own gate `lost_after` times more often

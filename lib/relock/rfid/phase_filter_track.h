@@ -24,8 +24,9 @@ namespace relock::rfid {
 class PhaseFilterTrack {
  public:
   /// `mounts` may be empty when the recording carries them (set_mounts).
+  /// `global`: its read_range_m bounds how far off a tag that was read can be.
   PhaseFilterTrack(const core::TagMap& tags, core::AntennaMounts mounts, const SegmentOptions& segment,
-                   const WindowOptions& window);
+                   const WindowOptions& window, const GlobalStartOptions& global = {});
   void set_mounts(const core::AntennaMounts& mounts) {
     if (mounts_.empty()) mounts_ = mounts;
   }
@@ -52,12 +53,22 @@ class PhaseFilterTrack {
   /// pose weighs whole.
   void unmark() { marked_.reset(); }
 
+  /// True after a step in which most of the filter's reads over the last
+  /// `max_gap_s` contradicted its pose (from tags its antennas cannot reach
+  /// from there, or gated out), on several tags: the pose is no longer the
+  /// robot's (a kidnap) long before `lost_after` segment estimates say so.
+  /// The caller has the estimator check it (SegmentPoseEstimator::suspect);
+  /// a fix elsewhere restarts the filter.
+  bool suspects() const { return suspects_; }
+  std::size_t suspicions() const { return suspicions_; }
+
   std::size_t reads_used() const { return used_; }
   std::size_t reads_gated() const { return gated_; }
   std::size_t restarts() const { return restarts_; }
 
  private:
   void predict(PhaseFilter& f, const core::Pose2D& step) const;
+  bool contradicted(double t);
 
   PhaseFilter filter_;
   std::optional<PhaseFilter> marked_;  // the pose marginal at the mark, predicted only
@@ -65,6 +76,7 @@ class PhaseFilterTrack {
   bool live_ = false;
   SegmentOptions segment_;
   WindowOptions window_;
+  GlobalStartOptions global_;
   ReferenceTags refs_;  // their numbers are the filter's tag indices
   core::AntennaMounts mounts_;
   std::vector<core::RfidRead> reads_;
@@ -72,6 +84,14 @@ class PhaseFilterTrack {
   double scale_ = 1.0;
   std::size_t used_ = 0, gated_ = 0, restarts_ = 0, starts_ = 0;
   unsigned doubts_ = 0;  // segment estimates contradicting the filter, in excess of agreeing ones
+  struct Verdict {
+    double t;
+    std::size_t tag;
+    bool contradicts;
+  };
+  std::deque<Verdict> verdicts_;  // the reads over the last max_gap_s
+  bool suspects_ = false, checking_ = false;
+  std::size_t suspicions_ = 0;
 };
 
 }  // namespace relock::rfid

@@ -8,7 +8,7 @@ RfidTracker::RfidTracker(const core::TagMap& tags, core::AntennaMounts mounts, c
                          std::optional<core::Pose2D> start)
     : estimator_(tags, mounts, o.segment, o.window, o.global, start), smoothed_output_(o.window.output == "smoothed"),
       filtered_output_(o.window.output == "filtered"),
-      filter_(tags, std::move(mounts), o.segment, o.window) {}
+      filter_(tags, std::move(mounts), o.segment, o.window, o.global) {}
 
 void RfidTracker::take_settled(bool all) {
   for (const auto& p : estimator_.take_settled(all))
@@ -32,7 +32,13 @@ void RfidTracker::process(const io::RawlogEvent& event) {
     const double t = o->sample.t;
     if (odometry_time_advances(t, last_odo_t_, report_)) {
       auto e = estimator_.add_odometry(t, o->sample.pose);
-      if (filtered_output_) filter_.step(t, o->sample.pose, e, estimator_);
+      if (filtered_output_) {
+        filter_.step(t, o->sample.pose, e, estimator_);
+        // The filter's reads contradict it: the tags get to say where the
+        // robot is on the path from here (a kidnap), without waiting for
+        // lost_after segment estimates and the local searches after them.
+        if (filter_.suspects()) estimator_.suspect();
+      }
       if (e) {
         if (e->accepted) ++report_.updates;
         if (e->global && e->accepted) {

@@ -47,6 +47,8 @@ class RfidTracker : public Tracker {
   std::size_t filter_reads() const { return filter_.reads_used(); }
   std::size_t filter_gated() const { return filter_.reads_gated(); }
   std::size_t filter_restarts() const { return filter_.restarts(); }
+  /// Times the filter's reads contradicted it and the estimator was asked for a check.
+  std::size_t filter_suspicions() const { return filter_.suspicions(); }
 
  private:
   rfid::SegmentPoseEstimator estimator_;

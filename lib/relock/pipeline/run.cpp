@@ -664,16 +664,22 @@ void draw_map(const Trackers& trackers, const Inputs& in, const fs::path& dir) {
   canvas.title("relock run: trajectories");
   std::vector<std::pair<std::string, report::Color>> legend;
   // Good trackers lie on top of each other: each path is drawn narrower than
-  // the one before, so that every one stays visible at its edges.
-  int thickness = 2 * static_cast<int>(std::size(kTrackerOrder)) + 2;
+  // the one before, so that every one stays visible at its edges. 4 px a
+  // step (2 px edges): 1 px edges are blended away by the antialiasing
+  // wherever the paths on top are off by a pixel (lab_desks' lidar under
+  // the filtered rfid track, 1-2 cm apart: its colour at 161 of 203 poses;
+  // 3 px: the same).
+  constexpr int kStep = 4;
+  int thickness = 2;
+  for (const char* name : kTrackerOrder) thickness += trackers.find(name) ? kStep : 0;
   if (in.truth) {
     canvas.path(*in.truth, {0, 0, 0}, thickness);
     legend.push_back({"ground truth", {0, 0, 0}});
   }
   for (const char* name : kTrackerOrder) {
-    thickness -= 2;
     const tracking::Tracker* tr = trackers.find(name);
     if (!tr) continue;
+    thickness -= kStep;
     if (tr->trajectory().size() > 1) canvas.path(tr->trajectory(), tracker_color(name), thickness);
     legend.push_back({name, tracker_color(name)});
   }

@@ -34,10 +34,9 @@ double after_1m(const Tracker& t, const core::Trajectory& truth) {
 }
 
 Outcome track(const Recording& r, bool known_start, const std::vector<io::RawlogEvent>* events = nullptr,
-              const RfidTrackingOptions& ro = {}, const FusionOptions& fu = {}) {
+              const RfidTrackingOptions& ro = {}, const FusionOptions& fu = {}, const FilterOptions& fo = {}) {
   std::optional<core::Pose2D> start;
   if (known_start) start = r.truth.poses().front().pose;
-  FilterOptions fo;
   ParticleFilterTracker lidar("lidar", r.grid, fo, start);
   ParticleFilterTracker fused("fused", r.grid, fo, start, RfidFusion{r.tags, r.mounts, ro, fu});
   RfidTracker rfid(r.tags, r.mounts, ro, start);
@@ -93,8 +92,11 @@ TEST(FusedTracker, AsGoodAsTheBetterSensorOnLabDesks) {
 // (1.34 with the segment estimates; over filter seeds 1-4 1.09 against
 // 1.12 cm, within their scatter; docs/BENCHMARKS.md "The fused filter takes
 // the phase filter's information"). What holds: it is as good as the
-// lidar, and the poses weigh. The aim, fused <= 1.1 x the better sensor
-// as AsGoodAsTheBetterSensorOnLabDesks asks, is not met yet: when it is,
+// lidar, and the poses weigh (figures from before the segment estimates
+// stopped weighing beside the filter's poses). The aim, fused <= 1.1 x the
+// better sensor as AsGoodAsTheBetterSensorOnLabDesks asks, is not met yet
+// with this test's default [filter] (0.41 cm on this recording with the pose at
+// every update as well; with the robot's noise, the next test): when it is,
 // this test should ask it.
 Outcome track_with_phase_filter(const Recording& r) {
   RfidTrackingOptions ro;
@@ -108,6 +110,34 @@ TEST(FusedTracker, WithThePhaseFilterAsGoodAsTheLidarOnLabDesks) {
   const Outcome o = track_with_phase_filter(bundled("lab_desks"));
   EXPECT_LE(o.fused, 1.1 * o.lidar) << "rfid " << o.rfid;
   EXPECT_GT(o.counts.used, 50u);
+}
+
+// The phase filter's pose at every update of the fused filter
+// (filter_pose_at = updates), moving the particles by the optimal proposal
+// and followed between updates (between_updates = filter), with the robot's
+// noise as config/lab_desks_run.ini states it. Taken only at the segments'
+// times the fused track stays at the lidar's level (simulated lab_desks,
+// seeds 1-10: 2.1-2.8 x RFID-only, 0.98 x lidar); so it follows the phase
+// filter: 0.99-1.21 x RFID-only (mean 1.08, sd 0.08), 0.44 x lidar
+// (docs/BENCHMARKS.md, "The phase filter at every update"). The bounds,
+// 1.4 x RFID-only (the mean plus 4 sd) and 0.7 x the lidar, fail for the
+// fused track of the segments' times by a factor of 1.5 or more.
+TEST(FusedTracker, WithThePhaseFilterAtEveryUpdateAsSharpAsTheRfidOnlyTrack) {
+  FilterOptions fo;
+  fo.motion_time_std_yaw = 2.0 * M_PI / 180;
+  fo.motion_time_std_xy = 0.0063;
+  fo.motion_min_std_xy = 0.002;
+  RfidTrackingOptions ro;
+  ro.window.output = "filtered";
+  FusionOptions fu;
+  fu.rfid_source = "filter";
+  fu.filter_pose_at = "updates";
+  fu.rfid_proposal = "optimal";
+  fu.between_updates = "filter";
+  const Outcome o = track(bundled("lab_desks"), true, nullptr, ro, fu, fo);
+  EXPECT_LE(o.fused, 1.4 * o.rfid) << "lidar " << o.lidar;
+  EXPECT_LE(o.fused, 0.7 * o.lidar) << "rfid " << o.rfid;
+  EXPECT_GT(o.counts.used, 500u);  // about one per scan
 }
 
 // lab_o: a square room, the lidar's global start cannot tell its four
@@ -239,10 +269,14 @@ TEST(FusedTracker, SharpTagPosesWhereTheScanDoesNotFitGetNoParticles) {
     shifted.add(t);
   }
   const core::Pose2D start = r.truth.poses().front().pose;
-  const auto run = [&](double min_fit_ratio, double travel_scale_std) {
+  const auto run = [&](double min_fit_ratio, double travel_scale_std, const std::string& source = "segments",
+                       const std::string& at = "segments") {
     RfidFusion with_tags;
     with_tags.tags = shifted;
     with_tags.mounts = r.mounts;
+    with_tags.fusion.rfid_source = source;
+    with_tags.fusion.filter_pose_at = at;
+    if (source == "filter") with_tags.rfid.window.output = "filtered";
     with_tags.fusion.inject_min_fit_ratio = min_fit_ratio;
     with_tags.rfid.window.travel_scale_std = travel_scale_std;
     ParticleFilterTracker lidar("lidar", r.grid, {}, start);
@@ -262,6 +296,20 @@ TEST(FusedTracker, SharpTagPosesWhereTheScanDoesNotFitGetNoParticles) {
     EXPECT_GT(counts.refused_by_lidar, 0u);
     EXPECT_LE(10 * counts.injected, counts.injected + counts.refused_by_lidar) << "refused " << counts.refused_by_lidar;
     EXPECT_LE(fused, 1.2 * lidar + 0.002);
+  }
+  // rfid_source = filter, without the travel scale. Injections taken from
+  // the phase filter's poses (which follow a wrong survey more readily and
+  // land between its frame and the true one) let 2 pass the veto; taken
+  // from the segment estimates, as now, 1 of 47 passes, at either
+  // filter_pose_at: a segment pose the phase filter agrees with (chi^2 with
+  // both covariances; checking that changed nothing), and the scan fits it
+  // as well as the cloud's mean, which the filter's increments have drawn
+  // part of the way towards the survey's frame. The aim, 0 as with the
+  // segments, is not met; the bound is the travel scale's, one in ten.
+  for (const std::string at : {"segments", "updates"}) {
+    const auto [lidar, fused, counts] = run(checked, 0.0, "filter", at);
+    EXPECT_LE(10 * counts.injected, counts.injected + counts.refused_by_lidar) << at << ": refused " << counts.refused_by_lidar;
+    EXPECT_LE(fused, 1.2 * lidar + 0.002) << at;
   }
   const auto [lidar_unchecked, fused_unchecked, unchecked] = run(0.0, scale);
   EXPECT_GT(unchecked.injected, 0u);

@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <functional>
+#include <random>
+#include <vector>
 
 #include "relock/core/error.h"
 #include "relock/tracking/fusion_options.h"
@@ -94,6 +97,62 @@ TEST(SensorModel, FusionOptionsRejectUnknownWaysToTakeASegmentPose) {
   EXPECT_NO_THROW(o.validate("x.ini"));
   o.segment_information = "increment";
   EXPECT_THROW(o.validate("x.ini"), Error);
+  // How the phase filter's poses are taken.
+  const auto refused = [](const std::function<void(FusionOptions&)>& set) {
+    FusionOptions f;
+    set(f);
+    EXPECT_THROW(f.validate("x.ini"), Error);
+  };
+  refused([](FusionOptions& f) { f.filter_pose_at = "scans"; });
+  refused([](FusionOptions& f) { f.rfid_proposal = "kalman"; });
+  refused([](FusionOptions& f) { f.between_updates = "segments"; });
+  refused([](FusionOptions& f) { f.filter_covariance_scale = 0; });
+}
+
+// The optimal proposal against the Kalman update it must sample: a
+// correlated motion prior near the heading's wrap, a sharper measurement.
+// Over N draws the sample mean lies within 4 standard errors (sd / sqrt N)
+// of the posterior mean, each sample variance within 4 of its standard
+// errors (variance x sqrt(2 / N)); the log-weight is the predictive
+// likelihood's, whatever the draw.
+TEST(SensorModel, TheOptimalProposalDrawsFromTheKalmanPosteriorAndWeighsByThePrediction) {
+  const core::Pose2D prior{1.0, 2.0, 3.1};
+  Eigen::Matrix3d Q;
+  Q << 4e-5, 1e-5, 2e-5, 1e-5, 2e-5, -1e-5, 2e-5, -1e-5, 1e-4;  // a few mm, about 0.6 deg
+  const Eigen::Matrix3d R = Eigen::Vector3d(9e-6, 1.6e-5, 3e-5).asDiagonal();
+  PoseMeasurement z;
+  z.pose = {1.004, 1.997, -3.12};  // across the wrap from the prior
+  z.covariance = R;
+  const PoseMeasurement post = kalman_update(prior, Q, z.pose, R);
+  // No outliers in play: the floor far below any inlier's likelihood here.
+  const OptimalPoseProposal proposal(z, 1e3, 1e-12);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  constexpr int N = 20000;
+  std::vector<Eigen::Vector3d> x;
+  std::vector<double> log_w;
+  for (int i = 0; i < N; ++i) {
+    const auto [q, lw] = proposal.draw(prior, Q, Eigen::Vector3d(n01(rng), n01(rng), n01(rng)));
+    x.emplace_back(q.x - post.pose.x, q.y - post.pose.y, core::wrap_to_pi(q.yaw - post.pose.yaw));
+    log_w.push_back(lw);
+  }
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& v : x) mean += v / N;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& v : x) cov += (v - mean) * (v - mean).transpose() / (N - 1);
+  for (int k = 0; k < 3; ++k) {
+    const double var = post.covariance(k, k);
+    EXPECT_LE(std::abs(mean(k)), 4 * std::sqrt(var / N)) << "axis " << k;
+    EXPECT_NEAR(cov(k, k), var, 4 * var * std::sqrt(2.0 / N)) << "axis " << k;
+  }
+  // The predictive likelihood, N(z; prior, Q + R), the same for every draw.
+  const Eigen::Vector3d d(z.pose.x - prior.x, z.pose.y - prior.y, core::wrap_to_pi(z.pose.yaw - prior.yaw));
+  const double expected = std::log1p(-1e-12) - 0.5 * d.dot((Q + R).inverse() * d);
+  for (const double lw : log_w) ASSERT_NEAR(lw, expected, 1e-9);
+  // A prior far beyond the gate keeps the floor's share, not less.
+  const OptimalPoseProposal robust(z, 16.27, 0.05);
+  const auto far = robust.draw({prior.x + 1.0, prior.y, prior.yaw}, Q, Eigen::Vector3d::Zero());
+  EXPECT_NEAR(far.second, std::log(0.05) - 0.5 * 16.27, 1e-6);
 }
 
 }  // namespace

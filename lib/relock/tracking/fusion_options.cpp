@@ -17,6 +17,17 @@ void FusionOptions::bind(core::IniSection& s) {
       .add("rfid_source", rfid_source,
            "segments: the RFID poses are the segment estimates; filter: the per-read phase filter's, each weighing "
            "with the information gained since the last one weighed")
+      .add("filter_pose_at", filter_pose_at,
+           "rfid_source = filter: the phase filter's pose is taken at each accepted segment (segments) or at every "
+           "update of the fused filter (updates)")
+      .add("filter_covariance_scale", filter_covariance_scale,
+           "rfid_source = filter: the phase filter's increments weigh with their covariance times this (no min_std floor)")
+      .add("rfid_proposal", rfid_proposal,
+           "filter_pose_at = updates: the phase filter's pose weighs the moved particles (weights) or moves each "
+           "by a Kalman update of its motion prior, weighed by the predictive likelihood (optimal)")
+      .add("between_updates", between_updates,
+           "between two updates the fused track follows the odometry (odometry) or, with rfid_source = filter, the "
+           "phase filter's motion (filter)")
       .add("unmeasured_std_xy", unmeasured_std_xy, "m, an increment's std in a direction the segment did not measure")
       .add_degrees("unmeasured_std_yaw_deg", unmeasured_std_yaw, "an increment's heading std where it measured none")
       .add("anchor_on_filter", anchor_on_filter, "the RFID window is taken from the filter while they agree")
@@ -49,6 +60,7 @@ void FusionOptions::validate(const std::string& source) const {
   positive("min_std_xy", min_std_xy);
   positive("min_std_yaw_deg", min_std_yaw);
   positive("covariance_scale", covariance_scale);
+  positive("filter_covariance_scale", filter_covariance_scale);
   positive("anchor_max_spread", anchor_max_spread);
   positive("max_wait_s", max_wait_s);
   positive("inject_max_std_m", inject_max_std);
@@ -63,6 +75,12 @@ void FusionOptions::validate(const std::string& source) const {
                 "'");
   if (rfid_source != "segments" && rfid_source != "filter")
     throw Error(source + ": [fusion] rfid_source must be segments or filter, not '" + rfid_source + "'");
+  if (filter_pose_at != "segments" && filter_pose_at != "updates")
+    throw Error(source + ": [fusion] filter_pose_at must be segments or updates, not '" + filter_pose_at + "'");
+  if (rfid_proposal != "weights" && rfid_proposal != "optimal")
+    throw Error(source + ": [fusion] rfid_proposal must be weights or optimal, not '" + rfid_proposal + "'");
+  if (between_updates != "odometry" && between_updates != "filter")
+    throw Error(source + ": [fusion] between_updates must be odometry or filter, not '" + between_updates + "'");
   // The filter's poses bring their own increment (rfid_source); taking
   // another of it would count its information as missing twice.
   if (rfid_source == "filter" && segment_information == "increment")

@@ -37,6 +37,26 @@ struct FusionOptions {
   // again). The gate, injections and the global fixes stay with the whole
   // pose and the segments as before.
   std::string rfid_source = "segments";
+  // When the fused filter takes the phase filter's pose: "segments", at each
+  // accepted segment's time (every segment.length_m of travel); "updates",
+  // at every update of its own (each scan, or each prediction without one).
+  // The phase filter corrects the pose with every read, so between two
+  // segments (0.75 s at 0.2 m/s) the fused track would otherwise ride on
+  // the odometry while the RFID-only one does not.
+  std::string filter_pose_at = "segments";
+  // The phase filter's increments weigh with their covariance times this,
+  // without the min_std floor (which stays on whole poses and the gate).
+  double filter_covariance_scale = 1.0;
+  // How the phase filter's pose at an update (filter_pose_at = updates)
+  // enters: "weights", it weighs the moved particles; "optimal", each
+  // particle is drawn from its motion prior updated by it (the optimal
+  // proposal for a Gaussian pose measurement) and weighed by its predictive
+  // likelihood. Gaussian motion model only (Thrun's: weights).
+  std::string rfid_proposal = "weights";
+  // Between two updates the track follows "odometry", or the phase
+  // filter's "filter" motion (rfid_source = filter; its reads correct each
+  // odometry sample).
+  std::string between_updates = "odometry";
   double unmeasured_std_xy = 1.0;  // m: an increment's std where the segment added nothing
   double unmeasured_std_yaw = 30.0 * M_PI / 180;
   bool anchor_on_filter = false;   // the estimator takes its window from the filter while the two agree (the published loop; docs/BENCHMARKS.md)

@@ -59,6 +59,11 @@ struct ParticleFilterTracker::Impl {
     core::Pose2D odometry;  // the odometry pose at the measurement's time
     bool relocalization;    // a global fix of a lost estimator, not a segment
     std::optional<core::PoseMeasurement> increment;  // what the segment adds to the estimator's prediction
+    // rfid_source = filter splits the two roles: the segment estimates only
+    // gate and inject (weigh false), the phase filter's poses only weigh
+    // (streak false).
+    bool weigh = true;
+    bool streak = true;
   };
   std::unique_ptr<rfid::SegmentPoseEstimator> rfid;
   std::unique_ptr<rfid::PhaseFilterTrack> phase;  // rfid_source = filter
@@ -76,6 +81,10 @@ struct ParticleFilterTracker::Impl {
   };
   std::optional<Channel> channel;
   Eigen::Matrix3d motion_cov = Eigen::Matrix3d::Zero();  // the last step's motion noise, robot frame
+  std::optional<core::Pose2D> motion_mean;  // the last step's mean motion, robot frame (Gaussian model only)
+  bool filter_pose_proposed = false;  // this update's phase-filter pose went into the proposal
+  bool filter_pose_agreed = false;    // this update's phase-filter pose passed the gate
+  std::optional<std::pair<core::Pose2D, std::size_t>> phase_at_update;  // its pose and starts() at the last update
   // Fused, degenerate_std: the direction (unit, map frame) the lidar did
   // not see at the last scan, and the std the odometry has put along it
   // since the lidar or a sharp RFID pose last fixed it.
@@ -326,8 +335,9 @@ struct ParticleFilterTracker::Impl {
         ++report.relocalizations;
       }
     }
+    if (fusion.fusion.filter_pose_at == "updates" && !filter_pose_proposed) take_filter_pose(*odo_now);
     apply_pending();
-    estimate = mean();
+    set_estimate();
     scan_map->add(*scan, estimate);
   }
 
@@ -448,13 +458,17 @@ struct ParticleFilterTracker::Impl {
   void step(const mrpt::obs::CObservation2DRangeScan* scan) {
     const std::function<core::Pose2D()> motion_draw = motion_sampler();
     if (channel) carry_channel(odometry_increment());
-    if (o.adaptive)
-      predict_kld(motion_draw);
-    else
+    std::vector<core::Pose2D> from;  // each particle's pose before the motion (the optimal proposal's)
+    if (o.adaptive) {
+      predict_kld(motion_draw, from);
+    } else {
       for (auto& p : pdf.m_particles) {
-        const core::Pose2D q = compose({p.d.x, p.d.y, p.d.phi}, motion_draw());
+        from.push_back({p.d.x, p.d.y, p.d.phi});
+        const core::Pose2D q = compose(from.back(), motion_draw());
         p.d = mrpt::math::TPose2D(q.x, q.y, q.yaw);
       }
+    }
+    filter_pose_agreed = filter_pose_proposed = propose_from_filter(from);
     if (scan)
       for (auto& p : pdf.m_particles)
         p.log_w += grid->computeObservationLikelihood(*scan, mrpt::poses::CPose3D(p.d.x, p.d.y, 0, p.d.phi, 0, 0));
@@ -491,6 +505,7 @@ struct ParticleFilterTracker::Impl {
       cov(1, 1) += time_var_xy;
       cov(2, 2) += time_var_yaw;
       motion_cov = cov;
+      motion_mean = core::Pose2D{g.mean.x(), g.mean.y(), g.mean.phi()};
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
       const Eigen::Matrix3d Z = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
       const core::Pose2D mean{g.mean.x(), g.mean.y(), g.mean.phi()};
@@ -500,6 +515,7 @@ struct ParticleFilterTracker::Impl {
         return core::Pose2D{mean.x + d.x(), mean.y + d.y(), core::wrap_to_pi(mean.yaw + d.z())};
       };
     }
+    motion_mean.reset();  // Thrun's model is not Gaussian in the pose: no optimal proposal
     const auto& t = motion.thrunModel;
     const double rot1 = inc.x != 0 || inc.y != 0 ? std::atan2(inc.y, inc.x) : 0.0, trans = std::hypot(inc.x, inc.y);
     const double rot2 = core::wrap_to_pi(inc.yaw - rot1);
@@ -546,7 +562,7 @@ struct ParticleFilterTracker::Impl {
   // Fox's KLD sampling (MRPT's ADAPTIVE SAMPLE SIZE branch): particles drawn
   // from the weights and moved, until the bins (kld_bin_xy, kld_bin_yaw)
   // they occupy are covered to kld_epsilon with probability 1 - kld_delta.
-  void predict_kld(const std::function<core::Pose2D()>& motion_draw) {
+  void predict_kld(const std::function<core::Pose2D()>& motion_draw, std::vector<core::Pose2D>& from) {
     std::vector<double> cumulative = weights();
     for (std::size_t i = 1; i < cumulative.size(); ++i) cumulative[i] += cumulative[i - 1];
     std::uniform_real_distribution<double> u01(0.0, cumulative.back());
@@ -556,8 +572,9 @@ struct ParticleFilterTracker::Impl {
     std::size_t wanted = o.min_particles;
     do {
       const core::Pose2D step = motion_draw();
-      const auto& from = pdf.m_particles[pick(cumulative, u01(rng))].d;
-      const core::Pose2D q = compose({from.x, from.y, from.phi}, step);
+      const auto& a = pdf.m_particles[pick(cumulative, u01(rng))].d;
+      from.push_back({a.x, a.y, a.phi});
+      const core::Pose2D q = compose(from.back(), step);
       next.emplace_back(q.x, q.y, q.yaw);
       if (bins.emplace(std::lround(q.x / o.kld_bin_xy), std::lround(q.y / o.kld_bin_xy), std::lround(q.yaw / o.kld_bin_yaw)).second &&
           bins.size() > 1)
@@ -608,8 +625,9 @@ struct ParticleFilterTracker::Impl {
     odo_at_update = odo_now;
     odo_at_update_t = odo_now_t;
     last_update_t = t;
+    if (fusion.fusion.filter_pose_at == "updates" && !filter_pose_proposed) take_filter_pose(*odo_now);
     apply_pending();
-    estimate = mean();
+    set_estimate();
   }
 
   void on_segment(const rfid::SegmentEstimate& e, const core::Pose2D& odometry, double t) {
@@ -632,28 +650,120 @@ struct ParticleFilterTracker::Impl {
       odo_at_update_t = t;
       last_update_t = t;
       estimate = e.pose;
+      phase_at_update.reset();
       fc.seeded_from_rfid = true;
       return;
     }
-    std::optional<core::PoseMeasurement> increment;
-    core::PoseMeasurement z = e.measurement();
     if (phase && phase->live() && !e.global) {
-      // The phase filter's pose, weighing with what it gained since the
-      // pose weighed last (that one carried here by the phase filter's own
-      // process model, no read). Its first, or the first after it started
-      // again or an injection, weighs whole.
-      const auto& f = fusion.fusion;
-      z.pose = phase->pose();
-      z.covariance = phase->covariance();
-      if (const auto prior = phase->since_mark(); prior && f.segment_information != "channel")
-        increment = information_increment(z, prior->first, prior->second, f.unmeasured_std_xy, f.unmeasured_std_yaw);
-      phase->mark();
-    } else if (fusion.fusion.segment_information == "increment" && e.has_prediction) {
+      // The injections stay with the segment estimate: its own fit and
+      // quality checks judge where the tags put the robot, and the phase
+      // filter, which follows a wrong survey more readily (a scale on its
+      // travel, a restart from a biased estimate), lands between the survey's
+      // frame and the true one, where the last scan may well fit: 2
+      // injections of a 0.6 m survey error passed the scan's veto with the
+      // filter's pose (FusedTracker.SharpTagPosesWhereTheScanDoesNotFitGetNoParticles).
+      add_pending({e.measurement(), odometry, false, std::nullopt, false, true});
+      if (fusion.fusion.filter_pose_at == "segments") take_filter_pose(odometry);
+      return;
+    }
+    std::optional<core::PoseMeasurement> increment;
+    if (fusion.fusion.segment_information == "increment" && e.has_prediction) {
       const auto& f = fusion.fusion;
       increment = information_increment(e.measurement(), e.prediction, e.prediction_covariance, f.unmeasured_std_xy,
                                         f.unmeasured_std_yaw);
     }
-    pending.push_back({z, odometry, e.global, increment});
+    add_pending({e.measurement(), odometry, e.global, increment});
+  }
+
+  // rfid_proposal = optimal: the phase filter's pose at this update moves
+  // the particles instead of only weighing them. Its increment is a few
+  // millimetres sharp and the cloud a few wide after one step's motion:
+  // weighed, most particles get almost no weight and the resampling's noise
+  // is what the track shows. For a Gaussian pose measurement the optimal
+  // proposal is exact: each particle drawn from its motion prior (its pose
+  // before the step moved by the step's mean, the step's noise rotated into
+  // the map as covariance Q) updated by the measurement (Kalman gain
+  // K = Q (Q + R)^-1, covariance (I - K) Q), and weighed by the predictive
+  // likelihood N(z; prior mean, Q + R), with the same heavy tail as the
+  // weights. Gated against the predicted cloud (whole pose, as always);
+  // beyond it, or along the lidar's blind direction, the pose takes the
+  // usual way (apply_pending). Returns whether it was taken here.
+  bool propose_from_filter(const std::vector<core::Pose2D>& from) {
+    const auto& f = fusion.fusion;
+    if (f.rfid_proposal != "optimal" || f.filter_pose_at != "updates" || f.segment_information == "channel" || !phase ||
+        !phase->live() || !motion_mean || blind_axis || !initialized || from.size() != pdf.m_particles.size())
+      return false;
+    core::PoseMeasurement whole;
+    whole.pose = phase->pose();
+    whole.covariance = phase->covariance();
+    const Eigen::Matrix3d gated = whole.covariance * f.covariance_scale + floor_covariance();
+    const core::Pose2D m = mean();
+    const Eigen::Vector3d dm(m.x - whole.pose.x, m.y - whole.pose.y, core::wrap_to_pi(m.yaw - whole.pose.yaw));
+    if (!(dm.dot((covariance() + gated).ldlt().solve(dm)) <= f.gate_chi2)) return false;
+    core::PoseMeasurement w = whole;
+    w.covariance = gated;
+    if (const auto prior = phase->since_mark()) {
+      w = information_increment(whole, prior->first, prior->second, f.unmeasured_std_xy, f.unmeasured_std_yaw);
+      w.covariance *= f.filter_covariance_scale;
+    }
+    phase->mark();
+    const OptimalPoseProposal proposal(w, f.gate_chi2, f.outlier_weight);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    for (std::size_t i = 0; i < from.size(); ++i) {
+      Eigen::Matrix3d rot = Eigen::Matrix3d::Identity();
+      rot.topLeftCorner<2, 2>() << std::cos(from[i].yaw), -std::sin(from[i].yaw), std::sin(from[i].yaw), std::cos(from[i].yaw);
+      const auto [q, log_w] = proposal.draw(compose(from[i], *motion_mean), rot * motion_cov * rot.transpose(),
+                                            Eigen::Vector3d(n01(rng), n01(rng), n01(rng)));
+      auto& p = pdf.m_particles[i];
+      p.d = mrpt::math::TPose2D(q.x, q.y, q.yaw);
+      p.log_w += log_w;
+    }
+    pdf.normalizeWeights();
+    ++fc.used;
+    rfid_agrees = true;
+    return true;
+  }
+
+  // The filter's estimate after an update, and (between_updates = filter)
+  // the phase filter's pose then, from which the track follows it.
+  void set_estimate() {
+    estimate = mean();
+    phase_at_update.reset();
+    // Only a phase filter whose pose the gate let in at this update: one
+    // that disagrees (lost in an aisle without references, warehouse_crowd)
+    // moves wrongly too.
+    if (phase && phase->live() && filter_pose_agreed && fusion.fusion.between_updates == "filter")
+      phase_at_update = std::make_pair(phase->pose(), phase->starts());
+  }
+
+  // The track between updates: the estimate moved by the odometry since,
+  // or (between_updates = filter) by the phase filter's own motion since,
+  // which its reads correct sample by sample while the odometry drifts.
+  core::Pose2D between_updates() const {
+    if (phase_at_update && phase->live() && phase->starts() == phase_at_update->second)
+      return compose(estimate, relative(phase->pose(), phase_at_update->first));
+    return compose(estimate, relative(*odo_now, *odo_at_update));
+  }
+
+  // The phase filter's pose now, weighing with what it gained since the
+  // pose weighed last (that one carried here by the phase filter's own
+  // process model, no read). Its first, or the first after it started
+  // again or an injection, weighs whole.
+  void take_filter_pose(const core::Pose2D& odometry) {
+    if (!phase || !phase->live()) return;
+    const auto& f = fusion.fusion;
+    core::PoseMeasurement z;
+    z.pose = phase->pose();
+    z.covariance = phase->covariance();
+    std::optional<core::PoseMeasurement> increment;
+    if (const auto prior = phase->since_mark(); prior && f.segment_information != "channel")
+      increment = information_increment(z, prior->first, prior->second, f.unmeasured_std_xy, f.unmeasured_std_yaw);
+    phase->mark();
+    add_pending({z, odometry, false, increment, true, false});
+  }
+
+  void add_pending(PendingPose p) {
+    pending.push_back(std::move(p));
     // A filter that never updates (no valid scan yet) must not hoard them.
     if (pending.size() > 64) pending.erase(pending.begin());
   }
@@ -677,7 +787,7 @@ struct ParticleFilterTracker::Impl {
       // direction (already taken).
       Eigen::Matrix3d blind = Eigen::Matrix3d::Zero();
       bool moved = false;
-      if (blind_axis && !p.relocalization) {
+      if (blind_axis && !p.relocalization && p.weigh) {
         moved = move_along_blind_axis(z, p.m.covariance);
         blind.topLeftCorner<2, 2>() = blind_std * blind_std * (*blind_axis) * blind_axis->transpose();
       }
@@ -687,6 +797,10 @@ struct ParticleFilterTracker::Impl {
       if (!(d2 <= f.gate_chi2)) {
         ++fc.rejected_gate;
         rfid_agrees = false;
+        if (!p.streak) {
+          filter_pose_agreed = false;
+          continue;
+        }
         // The tags keep saying elsewhere, sharply: put particles there too
         // (symmetric aisles fool the lidar, not the tags). A vague RFID
         // pose (few tags in view) breaks the streak.
@@ -709,8 +823,10 @@ struct ParticleFilterTracker::Impl {
         }
         continue;
       }
-      disagreements = 0;
+      if (p.streak) disagreements = 0;
+      if (!p.streak) filter_pose_agreed = true;
       rfid_agrees = true;
+      if (!p.weigh) continue;
       if (d2 > 7.81) ++fc.down_weighted;  // beyond the 95 % ellipse (3 dof)
       std::vector<double> log_w(pdf.m_particles.size());
       for (std::size_t i = 0; i < log_w.size(); ++i) log_w[i] = pdf.m_particles[i].log_w;
@@ -719,7 +835,12 @@ struct ParticleFilterTracker::Impl {
       core::PoseMeasurement w = z;
       if (p.increment) {
         w.pose = compose(p.increment->pose, shift);
-        w.covariance = p.increment->covariance * f.covariance_scale + carried;
+        // The phase filter's increments come every update and sum to its
+        // information: a floor on each would throw most of it away (the
+        // floor is for whole poses, whose errors the next ones share).
+        w.covariance = p.streak ? Eigen::Matrix3d(p.increment->covariance * f.covariance_scale + carried)
+                                : Eigen::Matrix3d(p.increment->covariance * f.filter_covariance_scale +
+                                                  diagonal(vxy, vxy, vyaw));
       }
       if (f.segment_information == "channel") {
         // What this pose adds to the RFID information the filter holds:
@@ -819,9 +940,7 @@ void ParticleFilterTracker::process(const io::RawlogEvent& event) {
           m.predict_and_apply(o->sample.t);
       }
       if (m.initialized && (m.traj.empty() || o->sample.t > m.traj.end_time())) {
-        // Between updates the estimate follows the odometry.
-        const core::Pose2D since = relative(*m.odo_now, *m.odo_at_update);
-        m.traj.push_back({o->sample.t, compose(m.estimate, since)});
+        m.traj.push_back({o->sample.t, m.between_updates()});
       }
     }
   } else if (const auto* r = std::get_if<io::RfidEvent>(&event)) {

@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "relock/core/pose.h"
@@ -51,6 +52,27 @@ class RobustPoseMeasurementModel : public SensorModel {
   std::string name_;
   PoseMeasurement m_;
   Eigen::Matrix3d information_;
+  double log_inlier_, log_floor_;
+};
+
+/// The optimal proposal for a Gaussian pose measurement (Doucet et al.
+/// 2000): a particle whose motion prior is N(prior_mean, Q) is drawn from
+/// that prior updated by the measurement, N(prior_mean + K d, (I - K) Q)
+/// with d = z - prior_mean (heading wrapped), K = Q (Q + R)^-1, and weighs
+/// with the predictive likelihood of the measurement, N(z; prior_mean,
+/// Q + R), mixed with RobustPoseMeasurementModel's floor. The normalizer
+/// |Q + R|^-1/2 is left out: it is the same for particles whose Q differs
+/// by a rotation only.
+class OptimalPoseProposal {
+ public:
+  OptimalPoseProposal(PoseMeasurement m, double gate_chi2, double outlier_weight);
+  /// `normal`: three independent standard normal draws. Returns the drawn
+  /// pose and the log-likelihood to add to the particle's log-weight.
+  std::pair<core::Pose2D, double> draw(const core::Pose2D& prior_mean, const Eigen::Matrix3d& Q,
+                                       const Eigen::Vector3d& normal) const;
+
+ private:
+  PoseMeasurement m_;
   double log_inlier_, log_floor_;
 };
 

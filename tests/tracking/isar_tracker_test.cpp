@@ -111,6 +111,7 @@ TEST(IsarOptions, BadValuesAreRefusedNamingTheKey) {
   refused([](auto& o) { o.reference = "last"; }, "reference");
   refused([](auto& o) { o.step_m = 0; }, "step_m");
   refused([](auto& o) { o.passes = 0; }, "passes");
+  refused([](auto& o) { o.read_correlation_m = 0; }, "read_correlation_m");
   EXPECT_NO_THROW(rfid::IsarOptions{}.validate("run.ini"));
 }
 
@@ -183,10 +184,28 @@ TEST(IsarTracker, ReplaysOfAnExactTrackStayExact) {
   EXPECT_LT(max_error(t->trajectory(), r.truth), cell / 2);
 }
 
+// Exact phases, no multipath, noisy odometry (lab_o's 2 mm per wheel per
+// 1 cm sample): the matching function's joint optimum over all steps is the
+// truth but for the odometry's shape within each 0.1 m step (a few mm) and
+// the robot's heading, held from the causal pass (its error turns the
+// antennas' 0.2 m lever), so the refinement must come closer to the truth
+// than the causal pass, which fixes each step against references that carry
+// the track's past error.
+TEST(IsarTracker, TheJointRefinementComesCloserToTheTruthWithExactPhases) {
+  const Recording r = simulate("lab_o.ini", {"rfid.sigma_phase=0", "rfid.rho=0", "rfid.shadowing_db=0", "path.length=4"},
+                               "isar_refine_exact");
+  rfid::IsarOptions forward;
+  forward.refine_iterations = 0;
+  const auto causal = eval::trajectory_errors(track(r, true, forward)->trajectory(), r.truth);
+  const auto refined = eval::trajectory_errors(track(r, true)->trajectory(), r.truth);
+  ASSERT_TRUE(causal && refined);
+  EXPECT_LT(refined->ate_mean, causal->ate_mean);
+}
+
 // The bundled corridor_bench (sigma_phase 0.1 rad, rho 0.3, odometry 2 mm
-// per wheel per 5 mm sample: 0.55 m off): over 10 seeds (docs/BENCHMARKS.md)
-// the ISAR trajectory's mean error is 2.1-6.6 cm and the targets from it
-// 2.0-4.0 cm (from the true trajectory: 0.8 cm).
+// per wheel per 5 mm sample: 0.55 m off): over 10 seeds (docs/BENCHMARKS.md,
+// with the joint refinement) the ISAR trajectory's mean error is 1.9-5.1 cm
+// and the targets from it 1.4-2.8 cm (from the true trajectory: 0.8 cm).
 TEST(IsarTracker, CorridorBenchTargetsFromTheIsarTrajectoryWithinFiveCentimetres) {
   const Recording& r = test::bundled_recording("corridor_bench");
   const auto t = track(r, true);
@@ -207,7 +226,9 @@ TEST(IsarTracker, NoReferenceReadFor10sTheTrackGoesOnByOdometryAndIsCounted) {
   Recording r = test::bundled_recording("lab_o");
   const double t0 = r.truth.start_time() + 15, t1 = t0 + 10;
   test::drop_rfid_between(r, t0, t1);
-  const auto t = track(r, true);
+  rfid::IsarOptions forward;  // the causal pass alone (the refinement bends the silence between its ends: below)
+  forward.refine_iterations = 0;
+  const auto t = track(r, true, forward);
   // 10 s at 0.2 m/s: 20 steps of 0.1 m, less the one each end shares with reads.
   EXPECT_GE(followed(*t, "too few reference reads"), 18u);
   EXPECT_EQ(t->report().warnings.at("ISAR steps that followed their centre (odometry): too few reference reads"),
@@ -217,6 +238,11 @@ TEST(IsarTracker, NoReferenceReadFor10sTheTrackGoesOnByOdometryAndIsCounted) {
   EXPECT_DOUBLE_EQ(e->coverage, 1.0);
   // Inside the silence (past the steps that still held reads) the pose is the odometry's.
   EXPECT_TRUE(follows_odometry(t->trajectory(), dead_reckoning(r).trajectory(), t0 + 1, t1 - 0.5));
+  // The refinement bends the silence's steps so that both its ends meet
+  // the reads around it, the odometry's prior spreading the difference:
+  // closer to the truth than the causal pass, whose end drifts.
+  const auto refined = track(r, true);
+  EXPECT_LT(max_error(refined->trajectory(), r.truth, t0, t1), max_error(t->trajectory(), r.truth, t0, t1));
 }
 
 TEST(IsarTracker, NoReferenceTagReadAtAllGivesTheOdometryTrack) {

@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 #include <stdexcept>
+
+#include <Eigen/Dense>
+#include <Eigen/Sparse>
 
 #include "relock/core/error.h"
 #include "relock/rfid/holographic.h"
@@ -45,6 +49,11 @@ void IsarOptions::bind(core::IniSection& s) {
       .add("passes", passes,
            "passes of the ISAR-SAR loop: each later one replays the recording with every link's phase reference fixed "
            "from all its reads on the previous pass's chosen trajectory")
+      .add("refine_iterations", refine_iterations,
+           "at most this many Gauss-Newton iterations of the joint refinement of the chosen trajectory (all step "
+           "boundaries and link references by every read and every step's odometry prior); 0: off")
+      .add("read_correlation_m", read_correlation_m,
+           "refinement: a link's reads within this much travel share their multipath error and weigh as one")
       .add("max_read_delay_s", max_read_delay_s,
            "a step is solved once the odometry is this far past its end, so that late-reported reads fall in it");
 }
@@ -56,6 +65,7 @@ void IsarOptions::validate(const std::string& source) const {
   positive("sar_radius_m", sar_radius_m);
   positive("sar_spacing_m", sar_spacing_m);
   positive("heading_baseline_m", heading_baseline_m);
+  positive("read_correlation_m", read_correlation_m);
   const auto list = [&](const char* key, const std::vector<std::string>& words) {
     if (words.empty()) throw Error(source + ": [isar] " + key + " is empty");
     for (const auto& w : words) {
@@ -193,6 +203,7 @@ void IsarSar::close_step(std::size_t end) {
     for (std::size_t k = 0; k < reads.size(); ++k) rel_reads[k] = {(reads[k].t - first.t) / span, 0.0, 0.0};
   }
   const double travel = last.travel - first.travel;
+  step_ends_.push_back(history_.size() - samples_.size() + end);
   for (std::size_t k = 0; k < tracks_.size(); ++k) solve_step(k, reads, rel_samples, rel_reads, odometry_step, travel);
   // Keep the step's last sample: it starts the next step.
   samples_.erase(samples_.begin(), samples_.begin() + static_cast<long>(end));
@@ -373,6 +384,195 @@ void IsarSar::finish() {
   }
   candidates_[chosen_].chosen = true;
   for (unsigned pass = 1; pass < o_.passes; ++pass) replay(references_on(trajectories_[chosen_]));
+  if (o_.refine_iterations > 0 && o_.prior == "odometry") refine();
+}
+
+void IsarSar::refine() {
+  core::Trajectory& traj = trajectories_[chosen_];
+  const auto& poses = traj.poses();
+  if (step_ends_.empty() || poses.size() != history_.size()) return;
+  using C = std::complex<double>;
+  // Step j runs from boundary j (history_ index bounds[j]) to boundary j + 1.
+  std::vector<std::size_t> bounds{0};
+  for (std::size_t e : step_ends_)
+    if (e > bounds.back()) bounds.push_back(e);
+  const std::size_t n_steps = bounds.size() - 1;
+  std::vector<C> P(bounds.size());
+  for (std::size_t b = 0; b < bounds.size(); ++b) P[b] = {poses[bounds[b]].pose.x, poses[bounds[b]].pose.y};
+  // Each step's odometry chord in its first sample's frame, and its prior
+  // as solve_step weighs it (headings held: the robot's yaw stays the forward pass's).
+  std::vector<C> chord(n_steps);
+  std::vector<double> l0(n_steps), sl(n_steps), sh(n_steps), yaw_start(n_steps);
+  std::vector<char> scalable(n_steps);
+  for (std::size_t j = 0; j < n_steps; ++j) {
+    const core::Pose2D c = core::relative(history_[bounds[j + 1]].odometry, history_[bounds[j]].odometry);
+    chord[j] = {c.x, c.y};
+    l0[j] = std::abs(chord[j]);
+    scalable[j] = l0[j] > 1e-4;
+    const double ds = std::max(history_[bounds[j + 1]].travel - history_[bounds[j]].travel, 1e-3);
+    sl[j] = noise_.std_xy * std::sqrt(ds), sh[j] = noise_.std_yaw * std::sqrt(ds);
+    yaw_start[j] = poses[bounds[j]].pose.yaw;
+  }
+  // The start stays (it is given); a boundary moves only between steps
+  // whose length can vary (a turn in place has none), the last with its step.
+  std::vector<char> free(bounds.size(), 0);
+  for (std::size_t b = 1; b < bounds.size(); ++b)
+    free[b] = scalable[b - 1] && (b == n_steps || scalable[b]);
+
+  // The reads, each in its step: the robot's position there as the step's
+  // odometry shape (relative to its first sample; in a step that cannot
+  // scale, its offset from the step's start as placed), its held yaw.
+  struct Read {
+    std::size_t step;
+    C rel;
+    double yaw;
+    int antenna, tag;
+    double wavenumber, phase;
+    std::size_t link;
+  };
+  std::vector<Read> reads;
+  std::map<LinkKey, std::size_t> links;
+  // Per link, the read_correlation_m cells of travel its reads fall in:
+  // multipath errs alike over a cell, so a cell's reads count as one.
+  std::vector<std::set<long>> link_cells;
+  std::vector<std::size_t> link_reads;
+  for (const auto& r : sar_reads_) {
+    const int tag = refs_.index(r.epc);
+    const core::AntennaMount* m = core::find_antenna(mounts_, r.antenna);
+    if (tag < 0 || !m || !(r.t > history_.front().t) || !(r.t <= history_.back().t)) continue;
+    const auto after = std::upper_bound(history_.begin(), history_.end(), r.t, [](double t, const Sample& s) { return t < s.t; });
+    const std::size_t i1 = static_cast<std::size_t>(after - history_.begin()), i0 = i1 - 1;
+    const std::size_t j = static_cast<std::size_t>(std::upper_bound(bounds.begin(), bounds.end(), i0) - bounds.begin()) - 1;
+    if (j >= n_steps) continue;
+    const double f = std::clamp((r.t - history_[i0].t) / (history_[i1].t - history_[i0].t), 0.0, 1.0);
+    const core::Pose2D a = core::relative(history_[i0].odometry, history_[bounds[j]].odometry);
+    const core::Pose2D b = core::relative(history_[i1].odometry, history_[bounds[j]].odometry);
+    const double yaw = poses[i0].pose.yaw + f * core::wrap_to_pi(poses[i1].pose.yaw - poses[i0].pose.yaw);
+    const double travel = history_[i0].travel + f * (history_[i1].travel - history_[i0].travel);
+    const int antenna = static_cast<int>(m - mounts_.data());
+    const LinkKey key{tag, antenna, r.freq};
+    const std::size_t link = links.emplace(key, links.size()).first->second;
+    if (link_cells.size() <= link) link_cells.resize(link + 1), link_reads.resize(link + 1, 0);
+    link_cells[link].insert(static_cast<long>(std::floor(travel / o_.read_correlation_m)));
+    ++link_reads[link];
+    const C rel = scalable[j] ? C(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y))
+                              : C(poses[i0].pose.x + f * (poses[i1].pose.x - poses[i0].pose.x),
+                                  poses[i0].pose.y + f * (poses[i1].pose.y - poses[i0].pose.y)) - P[j];
+    reads.push_back({j, rel, yaw, antenna, tag, round_trip_wavenumber(r.freq), r.phase, link});
+  }
+  // The robot's position in step j is linear in its boundaries: from + u (to - from), u = rel / chord.
+  const auto robot_at = [&](const Read& r, const C& from, const C& to) {
+    return scalable[r.step] ? from + r.rel / chord[r.step] * (to - from) : from + r.rel;
+  };
+  // The read's phase residual and its gradient with respect to the robot's position.
+  const auto residual = [&](const Read& r, const C& robot, Eigen::Vector2d* grad) {
+    const auto& m = mounts_[static_cast<std::size_t>(r.antenna)];
+    const C ant = robot + std::polar(1.0, r.yaw) * C(m.x, m.y);
+    const Eigen::Vector3d& t = refs_.position(static_cast<std::size_t>(r.tag));
+    const C to_tag = ant - C(t.x(), t.y());
+    const double dz = m.z - t.z(), d = std::sqrt(std::norm(to_tag) + dz * dz);
+    if (grad) *grad = -r.wavenumber / d * Eigen::Vector2d(to_tag.real(), to_tag.imag());
+    return r.phase - r.wavenumber * d;
+  };
+  std::vector<double> weight(links.size());
+  for (std::size_t l = 0; l < links.size(); ++l)
+    weight[l] = static_cast<double>(link_cells[l].size()) / static_cast<double>(link_reads[l]) / (o_.phase_std * o_.phase_std);
+  std::vector<double> ref(links.size(), 0.0);
+  // The unknowns: the free boundaries' positions, two each, then every link's reference.
+  std::vector<int> col(bounds.size(), -1);
+  int nb = 0;
+  for (std::size_t b = 0; b < bounds.size(); ++b)
+    if (free[b]) col[b] = nb, nb += 2;
+  if (nb == 0) return;
+  const int n = nb + static_cast<int>(links.size());
+  // The matching function over every read less every step's prior (solve_step's objective, summed).
+  const auto objective = [&](const std::vector<C>& Q, const std::vector<double>& c) {
+    double f = 0;
+    for (const auto& r : reads) f += weight[r.link] * std::cos(residual(r, robot_at(r, Q[r.step], Q[r.step + 1]), nullptr) - c[r.link]);
+    for (std::size_t j = 0; j < n_steps; ++j) {
+      if (!scalable[j]) continue;
+      const C d = Q[j + 1] - Q[j];
+      const double dl = std::abs(d) - l0[j], dyaw = core::wrap_to_pi(std::arg(d) - std::arg(chord[j]) - yaw_start[j]);
+      f -= 0.5 * (dl / sl[j]) * (dl / sl[j]) + 0.5 * (dyaw / sh[j]) * (dyaw / sh[j]);
+    }
+    return f;
+  };
+  // Complex multiplication by u as a 2 x 2 matrix.
+  const auto mul = [](const C& u) { return (Eigen::Matrix2d() << u.real(), -u.imag(), u.imag(), u.real()).finished(); };
+  for (unsigned it = 0; it < o_.refine_iterations; ++it) {
+    // Each link's reference as the matching function wants it for the
+    // boundaries as they are (the circular mean), then one Gauss-Newton
+    // step of boundaries and references together (a read weighs w cos e,
+    // the matching function's curvature, clipped at 0), halved until it gains.
+    std::vector<C> sum(links.size(), C(0.0, 0.0));
+    for (const auto& r : reads) sum[r.link] += std::polar(1.0, residual(r, robot_at(r, P[r.step], P[r.step + 1]), nullptr));
+    for (std::size_t l = 0; l < links.size(); ++l) ref[l] = std::arg(sum[l]);
+    std::vector<Eigen::Triplet<double>> triplets;
+    Eigen::VectorXd grad = Eigen::VectorXd::Zero(n);
+    std::vector<std::pair<int, double>> J;
+    // A scalar term of F with derivative g along J and curvature h.
+    const auto add = [&](double g, double h) {
+      for (const auto& [i, vi] : J) {
+        grad(i) += g * vi;
+        for (const auto& [k, vk] : J) triplets.emplace_back(i, k, h * vi * vk);
+      }
+    };
+    const auto jacobian_of = [&](std::size_t b, const Eigen::RowVector2d& row) {
+      if (col[b] >= 0) J.emplace_back(col[b], row(0)), J.emplace_back(col[b] + 1, row(1));
+    };
+    for (const auto& r : reads) {
+      Eigen::Vector2d de;
+      const std::size_t j = r.step;
+      const double e = core::wrap_to_pi(residual(r, robot_at(r, P[j], P[j + 1]), &de) - ref[r.link]);
+      const C u = scalable[j] ? r.rel / chord[j] : C(0.0, 0.0);
+      J.clear();
+      jacobian_of(j, de.transpose() * mul(1.0 - u));
+      jacobian_of(j + 1, de.transpose() * mul(u));
+      J.emplace_back(nb + static_cast<int>(r.link), -1.0);
+      add(-weight[r.link] * std::sin(e), weight[r.link] * std::max(std::cos(e), 0.0));
+    }
+    for (std::size_t j = 0; j < n_steps; ++j) {
+      if (!scalable[j]) continue;
+      const C d = P[j + 1] - P[j];
+      const double len = std::abs(d), dl = len - l0[j], dyaw = core::wrap_to_pi(std::arg(d) - std::arg(chord[j]) - yaw_start[j]);
+      const Eigen::RowVector2d gl(d.real() / len, d.imag() / len), gy(-d.imag() / (len * len), d.real() / (len * len));
+      for (const auto& [v, g, sd] : {std::tuple{dl, gl, sl[j]}, std::tuple{dyaw, gy, sh[j]}}) {
+        J.clear();
+        jacobian_of(j, -g / sd);
+        jacobian_of(j + 1, g / sd);
+        add(-v / sd, 1.0);
+      }
+    }
+    Eigen::SparseMatrix<double> A(n, n);
+    A.setFromTriplets(triplets.begin(), triplets.end());
+    for (int i = 0; i < n; ++i) A.coeffRef(i, i) += 1e-9 / (o_.phase_std * o_.phase_std);  // what no read sees stays put
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
+    if (ldlt.info() != Eigen::Success) break;
+    const Eigen::VectorXd step = ldlt.solve(grad);
+    const double f0 = objective(P, ref);
+    bool gained = false;
+    for (double scale = 1.0; scale > 1e-3 && !gained; scale *= 0.5) {
+      std::vector<C> Q = P;
+      std::vector<double> c = ref;
+      for (std::size_t b = 0; b < bounds.size(); ++b)
+        if (col[b] >= 0) Q[b] += scale * C(step(col[b]), step(col[b] + 1));
+      for (std::size_t l = 0; l < links.size(); ++l) c[l] += scale * step(nb + static_cast<int>(l));
+      if (objective(Q, c) > f0) P = std::move(Q), gained = true;
+    }
+    if (!gained || step.head(nb).cwiseAbs().maxCoeff() < 1e-5) break;
+  }
+  // The samples placed anew between their refined boundaries.
+  core::Trajectory out;
+  out.push_back(poses.front());
+  for (std::size_t j = 0; j < n_steps; ++j)
+    for (std::size_t k = bounds[j] + 1; k <= bounds[j + 1]; ++k) {
+      const core::Pose2D r = core::relative(history_[k].odometry, history_[bounds[j]].odometry);
+      const C q = scalable[j] ? P[j] + C(r.x, r.y) * ((P[j + 1] - P[j]) / chord[j])
+                              : P[j] + C(poses[k].pose.x - poses[bounds[j]].pose.x, poses[k].pose.y - poses[bounds[j]].pose.y);
+      out.push_back({poses[k].t, {q.real(), q.imag(), poses[k].pose.yaw}});
+    }
+  for (std::size_t k = bounds.back() + 1; k < poses.size(); ++k) out.push_back(poses[k]);
+  traj = std::move(out);
 }
 
 std::map<IsarSar::LinkKey, std::complex<double>> IsarSar::references_on(const core::Trajectory& trajectory) const {
@@ -393,6 +593,7 @@ std::map<IsarSar::LinkKey, std::complex<double>> IsarSar::references_on(const co
 void IsarSar::replay(const std::map<LinkKey, std::complex<double>>& references) {
   IsarOptions o = o_;
   o.passes = 1;
+  o.refine_iterations = 0;  // the last pass's trajectory is refined once, by finish()
   IsarSar again(tags_, mounts_, o, noise_);
   again.fixed_references_ = references;
   again.add_reads(sar_reads_);

@@ -52,6 +52,17 @@ struct IsarOptions {
   // of all its reads placed on the previous pass's chosen trajectory, so
   // that the steps match absolute ranges instead of the causal history's.
   unsigned passes = 1;
+  // Iterations (at most; it stops once no boundary moves 0.01 mm) of the
+  // joint refinement of the chosen trajectory (relock; 0: off; with the
+  // odometry prior only): all step boundaries and every link's phase
+  // reference move together (Gauss-Newton) to where the matching function
+  // over every read, less every step's odometry prior, is highest. Each
+  // step's length and turn are then set by the reads on both sides of its
+  // boundaries and references by the whole run, not by the past alone.
+  unsigned refine_iterations = 30;
+  // The refinement weighs a link's reads within this much travel as one:
+  // multipath errs alike over it ([segment] read_correlation_m's value).
+  double read_correlation_m = 0.05;
   double max_read_delay_s = 0.5; // a step is solved once the odometry is this far past its end (reads come late)
 
   void bind(core::IniSection& s);
@@ -149,6 +160,8 @@ class IsarSar {
   std::map<LinkKey, std::complex<double>> references_on(const core::Trajectory& trajectory) const;
   /// Replays the recording with the links' references fixed (a later pass).
   void replay(const std::map<LinkKey, std::complex<double>>& references);
+  /// The joint refinement (refine_iterations) of trajectories_[chosen_].
+  void refine();
   void find_step_end();
   void correct_heading(std::size_t track);
   void close_step(std::size_t end);
@@ -169,6 +182,7 @@ class IsarSar {
   double start_t_ = 0.0;
   std::vector<core::RfidRead> pending_;
   std::vector<Sample> history_;  // every sample since the start: trajectories_[k].poses()[i] is at history_[i]
+  std::vector<std::size_t> step_ends_;  // history_ index of each closed step's last sample
   core::TagMap tags_;
   std::map<LinkKey, int> link_index_;
   std::map<LinkKey, std::complex<double>> fixed_references_;  // a later pass's references

@@ -190,22 +190,31 @@ TEST(IsarTracker, ReplaysOfAnExactTrackStayExact) {
 // the robot's heading, held from the causal pass (its error turns the
 // antennas' 0.2 m lever), so the refinement must come closer to the truth
 // than the causal pass, which fixes each step against references that carry
-// the track's past error.
+// the track's past error. (Measured: 2.5 cm causal, 1.5 cm refined, 0.3 cm
+// with the heading step; yaw 2.2 -> 1.0 deg.)
 TEST(IsarTracker, TheJointRefinementComesCloserToTheTruthWithExactPhases) {
   const Recording r = simulate("lab_o.ini", {"rfid.sigma_phase=0", "rfid.rho=0", "rfid.shadowing_db=0", "path.length=4"},
                                "isar_refine_exact");
-  rfid::IsarOptions forward;
+  rfid::IsarOptions forward, refine;
   forward.refine_iterations = 0;
+  refine.refine_heading = false;  // the heading held, as the comment above has it
   const auto causal = eval::trajectory_errors(track(r, true, forward)->trajectory(), r.truth);
-  const auto refined = eval::trajectory_errors(track(r, true)->trajectory(), r.truth);
+  const auto refined = eval::trajectory_errors(track(r, true, refine)->trajectory(), r.truth);
+  // And with the heading from the refined track's centred chord (the default).
+  const auto headed = eval::trajectory_errors(track(r, true)->trajectory(), r.truth);
+  ASSERT_TRUE(headed);
   ASSERT_TRUE(causal && refined);
   EXPECT_LT(refined->ate_mean, causal->ate_mean);
+  // The held heading was the rest: taken from the refined positions it is
+  // better than the causal chord's, and so are the positions refined with it.
+  EXPECT_LT(headed->yaw_rmse_deg, causal->yaw_rmse_deg);
+  EXPECT_LT(headed->ate_mean, refined->ate_mean);
 }
 
 // The bundled corridor_bench (sigma_phase 0.1 rad, rho 0.3, odometry 2 mm
 // per wheel per 5 mm sample: 0.55 m off): over 10 seeds (docs/BENCHMARKS.md,
-// with the joint refinement) the ISAR trajectory's mean error is 1.9-5.1 cm
-// and the targets from it 1.4-2.8 cm (from the true trajectory: 0.8 cm).
+// with the joint refinement) the ISAR trajectory's mean error is 1.8-4.5 cm
+// and the targets from it 1.3-2.6 cm (from the true trajectory: 0.8 cm).
 TEST(IsarTracker, CorridorBenchTargetsFromTheIsarTrajectoryWithinFiveCentimetres) {
   const Recording& r = test::bundled_recording("corridor_bench");
   const auto t = track(r, true);

@@ -52,6 +52,9 @@ void IsarOptions::bind(core::IniSection& s) {
       .add("refine_iterations", refine_iterations,
            "at most this many Gauss-Newton iterations of the joint refinement of the chosen trajectory (all step "
            "boundaries and link references by every read and every step's odometry prior); 0: off")
+      .add("refine_heading", refine_heading,
+           "refinement: then the robot's heading from the refined track's chord centred on each pose over "
+           "heading_baseline_m, and the refinement once more")
       .add("read_correlation_m", read_correlation_m,
            "refinement: a link's reads within this much travel share their multipath error and weigh as one")
       .add("max_read_delay_s", max_read_delay_s,
@@ -384,7 +387,37 @@ void IsarSar::finish() {
   }
   candidates_[chosen_].chosen = true;
   for (unsigned pass = 1; pass < o_.passes; ++pass) replay(references_on(trajectories_[chosen_]));
-  if (o_.refine_iterations > 0 && o_.prior == "odometry") refine();
+  if (o_.refine_iterations > 0 && o_.prior == "odometry") {
+    refine();
+    if (o_.refine_heading) {
+      centre_headings();
+      refine();
+    }
+  }
+}
+
+void IsarSar::centre_headings() {
+  // Offline the chord can be centred on the pose: the robot's heading from
+  // the refined positions heading_baseline_m / 2 behind and ahead, less the
+  // angle the odometry's chord makes with the robot there (correct_heading's
+  // rule without its half-baseline lag); turning stretches keep theirs.
+  core::Trajectory& traj = trajectories_[chosen_];
+  const auto& p = traj.poses();
+  const double half = 0.5 * o_.heading_baseline_m;
+  std::vector<core::TimedPose2D> out = p;
+  std::size_t a = 0, b = 0;
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    while (a + 1 < k && history_[k].travel - history_[a + 1].travel >= half) ++a;
+    while (b + 1 < p.size() && history_[b].travel - history_[k].travel < half) ++b;
+    if (history_[b].travel - history_[a].travel < 0.9 * o_.heading_baseline_m) continue;
+    const core::Pose2D odo = core::relative(history_[b].odometry, history_[a].odometry);
+    if (std::hypot(odo.x, odo.y) < 0.5 * o_.heading_baseline_m) continue;
+    const double yaw_a = std::atan2(p[b].pose.y - p[a].pose.y, p[b].pose.x - p[a].pose.x) - std::atan2(odo.y, odo.x);
+    out[k].pose.yaw = core::wrap_to_pi(yaw_a + core::wrap_to_pi(history_[k].odometry.yaw - history_[a].odometry.yaw));
+  }
+  core::Trajectory t;
+  for (const auto& q : out) t.push_back(q);
+  traj = std::move(t);
 }
 
 void IsarSar::refine() {

@@ -55,11 +55,14 @@ struct IsarOptions {
   // Iterations (at most; it stops once no boundary moves 0.01 mm) of the
   // joint refinement of the chosen trajectory (relock; 0: off; with the
   // odometry prior only): all step boundaries and every link's phase
-  // reference move together (Gauss-Newton) to where the matching function
-  // over every read, less every step's odometry prior, is highest. Each
+  // reference move together (Gauss-Newton; the heading held) to where the
+  // matching function over every read, less every step's odometry prior, is highest. Each
   // step's length and turn are then set by the reads on both sides of its
   // boundaries and references by the whole run, not by the past alone.
   unsigned refine_iterations = 30;
+  // Then the robot's heading from the refined track's chord centred on each
+  // pose (over heading_baseline_m), and the refinement once more with it.
+  bool refine_heading = true;
   // The refinement weighs a link's reads within this much travel as one:
   // multipath errs alike over it ([segment] read_correlation_m's value).
   double read_correlation_m = 0.05;
@@ -162,6 +165,8 @@ class IsarSar {
   void replay(const std::map<LinkKey, std::complex<double>>& references);
   /// The joint refinement (refine_iterations) of trajectories_[chosen_].
   void refine();
+  /// The chosen trajectory's headings from its chord centred on each pose.
+  void centre_headings();
   void find_step_end();
   void correct_heading(std::size_t track);
   void close_step(std::size_t end);

@@ -139,11 +139,13 @@ struct WindowOptions {
   // "smoothed" (fixed-lag: each sample's pose once the window no longer
   // moves it, about length_m later; complete at the recording's end), or
   // "filtered" (causal: a per-read phase filter, rfid::PhaseFilter, carries
-  // the pose between the segment estimates; the default: better than
-  // "causal" on every case measured but the one-antenna lab_o, where both
-  // are lost, and back within 5 s of lab_kidnap's lift on 10 of 10 seeds
-  // against 0; docs/BENCHMARKS.md).
-  std::string output = "filtered";
+  // the pose between the segment estimates; better than "causal" on every
+  // case measured but the one-antenna lab_o, where both are lost, and back
+  // within 5 s of lab_kidnap's lift on 10 of 10 seeds against 0; not the
+  // default because the fused track does not yet keep up with it on
+  // lab_desks and corridor_long, and the project's fused track must not
+  // trail its own RFID-only one; docs/BENCHMARKS.md).
+  std::string output = "causal";
   // "filtered": > 0, multipath in the phase filter as each piece's offset
   // wandering by this (rad per sqrt(m) of the antenna's travel), the reads
   // then white: a phase error of variance s^2 correlated over l of travel

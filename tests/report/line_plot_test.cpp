@@ -35,6 +35,22 @@ TEST(LinePlot, DrawsEverySeriesInItsColourAndClipsAtYMax) {
   EXPECT_GT(pixels_of(img, {0, 0, 255}), 500);  // series a (red) drawn, not flattened to the axis
   EXPECT_GT(pixels_of(img, {255, 0, 0}), 300);  // series b (blue) there too, along the top edge
   EXPECT_THROW(write_line_plot(d + "/p.png/under_a_file.png", "t", "x", "y", {a}), std::exception);
+
+  // A clip between ticks: the axis ends at the next tick (0.05), the clipped
+  // line lies at the clip (0.047), where a title saying so puts it. The plot
+  // area spans rows 80 (0.05) to 610 (0): 0.047 is row 610 - 0.94 * 530 = 112.
+  write_line_plot(d + "/q.png", "title", "x (m)", "y (m)", {a, b}, 0.047);
+  const cv::Mat clipped = cv::imread(d + "/q.png");
+  ASSERT_FALSE(clipped.empty());
+  int top_row = -1;
+  for (int y = 0; y < clipped.rows && top_row < 0; ++y)
+    for (int x = 0; x < clipped.cols; ++x)
+      if (clipped.at<cv::Vec3b>(y, x) == cv::Vec3b(255, 0, 0)) {
+        top_row = y;
+        break;
+      }
+  EXPECT_NEAR(top_row, 112, 2);  // the 2 px line's upper edge; the axis' end (row 80) would be 32 px off
+  EXPECT_EQ(clipped.at<cv::Vec3b>(80, 600), cv::Vec3b(0, 0, 0));  // the frame still ends at the tick, 0.05
 }
 
 TEST(ErrorAlongPath, TravelAndErrorAtEveryCoveredTruthPose) {

@@ -103,7 +103,9 @@ void write_plot(const std::string& path, const PlotAxes& axes, const std::vector
         if (!pieces.back().empty()) pieces.emplace_back();
         continue;
       }
-      const cv::Point q = px(x, y);
+      // Values above y_max lie at y_max, not at the axis' rounded end: a
+      // title that says where it clips then tells the truth about the line.
+      const cv::Point q = px(x, axes.y_max > 0 ? std::min(y, axes.y_max) : y);
       auto& pts = pieces.back();
       if (pts.empty() || q != pts.back() || s.style == LineStyle::kDots) pts.push_back(q);
     }

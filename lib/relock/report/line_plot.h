@@ -20,7 +20,8 @@ struct Series {
 
 /// What frames a plot. The axes start at 0 unless `from_zero` is off
 /// (then at the smallest value); the y axis ends at the largest value, or
-/// at `y_max` when given (> 0), values above it drawn at the top edge.
+/// at `y_max` rounded up to a tick when given (> 0), values above `y_max`
+/// drawn at `y_max`.
 struct PlotAxes {
   std::string title, x_label, y_label;
   double y_max = 0.0;

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <set>
 #include <stdexcept>
 
 #include <Eigen/Dense>
@@ -462,13 +461,15 @@ void IsarSar::refine() {
     int antenna, tag;
     double wavenumber, phase;
     std::size_t link;
+    long cell;  // the read_correlation_m cell of travel it falls in
+    double weight = 0.0;
   };
   std::vector<Read> reads;
   std::map<LinkKey, std::size_t> links;
-  // Per link, the read_correlation_m cells of travel its reads fall in:
-  // multipath errs alike over a cell, so a cell's reads count as one.
-  std::vector<std::set<long>> link_cells;
-  std::vector<std::size_t> link_reads;
+  // Per link and read_correlation_m cell of travel, its reads: multipath
+  // errs alike over a cell, so a cell's reads count as one, also where the
+  // robot stood still (a stop is one cell, however many reads it gave).
+  std::map<std::pair<std::size_t, long>, std::size_t> cell_reads;
   for (const auto& r : sar_reads_) {
     const int tag = refs_.index(r.epc);
     const core::AntennaMount* m = core::find_antenna(mounts_, r.antenna);
@@ -485,14 +486,15 @@ void IsarSar::refine() {
     const int antenna = static_cast<int>(m - mounts_.data());
     const LinkKey key{tag, antenna, r.freq};
     const std::size_t link = links.emplace(key, links.size()).first->second;
-    if (link_cells.size() <= link) link_cells.resize(link + 1), link_reads.resize(link + 1, 0);
-    link_cells[link].insert(static_cast<long>(std::floor(travel / o_.read_correlation_m)));
-    ++link_reads[link];
+    const long cell = static_cast<long>(std::floor(travel / o_.read_correlation_m));
+    ++cell_reads[{link, cell}];
     const C rel = scalable[j] ? C(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y))
                               : C(poses[i0].pose.x + f * (poses[i1].pose.x - poses[i0].pose.x),
                                   poses[i0].pose.y + f * (poses[i1].pose.y - poses[i0].pose.y)) - P[j];
-    reads.push_back({j, rel, yaw, antenna, tag, round_trip_wavenumber(r.freq), r.phase, link});
+    reads.push_back({j, rel, yaw, antenna, tag, round_trip_wavenumber(r.freq), r.phase, link, cell});
   }
+  for (auto& r : reads)
+    r.weight = 1.0 / static_cast<double>(cell_reads[{r.link, r.cell}]) / (o_.phase_std * o_.phase_std);
   // The robot's position in step j is linear in its boundaries: from + u (to - from), u = rel / chord.
   const auto robot_at = [&](const Read& r, const C& from, const C& to) {
     return scalable[r.step] ? from + r.rel / chord[r.step] * (to - from) : from + r.rel;
@@ -507,9 +509,6 @@ void IsarSar::refine() {
     if (grad) *grad = -r.wavenumber / d * Eigen::Vector2d(to_tag.real(), to_tag.imag());
     return r.phase - r.wavenumber * d;
   };
-  std::vector<double> weight(links.size());
-  for (std::size_t l = 0; l < links.size(); ++l)
-    weight[l] = static_cast<double>(link_cells[l].size()) / static_cast<double>(link_reads[l]) / (o_.phase_std * o_.phase_std);
   std::vector<double> ref(links.size(), 0.0);
   // The unknowns: the free boundaries' positions, two each, then every link's reference.
   std::vector<int> col(bounds.size(), -1);
@@ -521,7 +520,7 @@ void IsarSar::refine() {
   // The matching function over every read less every step's prior (solve_step's objective, summed).
   const auto objective = [&](const std::vector<C>& Q, const std::vector<double>& c) {
     double f = 0;
-    for (const auto& r : reads) f += weight[r.link] * std::cos(residual(r, robot_at(r, Q[r.step], Q[r.step + 1]), nullptr) - c[r.link]);
+    for (const auto& r : reads) f += r.weight * std::cos(residual(r, robot_at(r, Q[r.step], Q[r.step + 1]), nullptr) - c[r.link]);
     for (std::size_t j = 0; j < n_steps; ++j) {
       if (!scalable[j]) continue;
       const C d = Q[j + 1] - Q[j];
@@ -534,11 +533,11 @@ void IsarSar::refine() {
   const auto mul = [](const C& u) { return (Eigen::Matrix2d() << u.real(), -u.imag(), u.imag(), u.real()).finished(); };
   for (unsigned it = 0; it < o_.refine_iterations; ++it) {
     // Each link's reference as the matching function wants it for the
-    // boundaries as they are (the circular mean), then one Gauss-Newton
+    // boundaries as they are (the weighted circular mean), then one Gauss-Newton
     // step of boundaries and references together (a read weighs w cos e,
     // the matching function's curvature, clipped at 0), halved until it gains.
     std::vector<C> sum(links.size(), C(0.0, 0.0));
-    for (const auto& r : reads) sum[r.link] += std::polar(1.0, residual(r, robot_at(r, P[r.step], P[r.step + 1]), nullptr));
+    for (const auto& r : reads) sum[r.link] += std::polar(r.weight, residual(r, robot_at(r, P[r.step], P[r.step + 1]), nullptr));
     for (std::size_t l = 0; l < links.size(); ++l) ref[l] = std::arg(sum[l]);
     std::vector<Eigen::Triplet<double>> triplets;
     Eigen::VectorXd grad = Eigen::VectorXd::Zero(n);
@@ -562,7 +561,7 @@ void IsarSar::refine() {
       jacobian_of(j, de.transpose() * mul(1.0 - u));
       jacobian_of(j + 1, de.transpose() * mul(u));
       J.emplace_back(nb + static_cast<int>(r.link), -1.0);
-      add(-weight[r.link] * std::sin(e), weight[r.link] * std::max(std::cos(e), 0.0));
+      add(-r.weight * std::sin(e), r.weight * std::max(std::cos(e), 0.0));
     }
     for (std::size_t j = 0; j < n_steps; ++j) {
       if (!scalable[j]) continue;

@@ -20,8 +20,9 @@ TEST(PhaseFilterTrack, TheMarkCarriedByTheOdometryIsTheFiltersPriorForTheReadsSi
   const auto start = r.truth.poses().front().pose;
   SegmentOptions so;
   WindowOptions wo;
-  SegmentPoseEstimator estimator(r.tags, r.mounts, so, wo, GlobalStartOptions{}, start);
-  PhaseFilterTrack track(r.tags, r.mounts, so, wo);
+  const GlobalStartOptions go;
+  SegmentPoseEstimator estimator(r.tags, r.mounts, so, wo, go, start);
+  PhaseFilterTrack track(r.tags, r.mounts, so, wo, go);
   std::size_t checked = 0, gained = 0, starts = 0;
   for (const auto& ev : r.events) {
     if (const auto* rf = std::get_if<io::RfidEvent>(&ev)) {

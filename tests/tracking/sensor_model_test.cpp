@@ -107,6 +107,25 @@ TEST(SensorModel, FusionOptionsRejectUnknownWaysToTakeASegmentPose) {
   refused([](FusionOptions& f) { f.rfid_proposal = "kalman"; });
   refused([](FusionOptions& f) { f.between_updates = "segments"; });
   refused([](FusionOptions& f) { f.filter_covariance_scale = 0; });
+  // Keys that act only together are refused alone.
+  refused([](FusionOptions& f) { f.filter_pose_at = "updates"; });
+  refused([](FusionOptions& f) { f.between_updates = "filter"; });
+  refused([](FusionOptions& f) {
+    f.rfid_source = "filter";
+    f.rfid_proposal = "optimal";
+  });
+  refused([](FusionOptions& f) {
+    f.rfid_source = "filter";
+    f.filter_pose_at = "updates";
+    f.rfid_proposal = "optimal";
+    f.segment_information = "channel";
+  });
+  FusionOptions together;
+  together.rfid_source = "filter";
+  together.filter_pose_at = "updates";
+  together.rfid_proposal = "optimal";
+  together.between_updates = "filter";
+  EXPECT_NO_THROW(together.validate("x.ini"));
 }
 
 // The optimal proposal against the Kalman update it must sample: a

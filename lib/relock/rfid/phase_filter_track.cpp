@@ -59,8 +59,7 @@ double PhaseFilterTrack::link_multipath_variance(const core::RfidRead& r, int ta
   return multipath_phase_variance(rs, m.beam_width, window_.rssi_noise_db);
 }
 
-bool PhaseFilterTrack::contradicted(double t) {
-  while (!verdicts_.empty() && verdicts_.front().t < t - segment_.max_gap_s) verdicts_.pop_front();
+bool PhaseFilterTrack::contradicted() {
   // At the right pose few reads come from out of reach (0.2-1.6 % on the
   // simulated sites) and 0.1 % fail the gate by chance, more where a
   // reflection or a slip makes one link's reads fail together. When most
@@ -168,7 +167,10 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
   // One suspicion until the estimator's check of it comes back (a global
   // estimate, whatever its outcome) or the filter starts again.
   if (e && e->global) checking_ = false;
-  suspects_ = !checking_ && contradicted(t);
+  // Verdicts older than max_gap_s are dropped also while a check is out (a
+  // robot standing after a suspicion would grow them without end).
+  while (!verdicts_.empty() && verdicts_.front().t < t - segment_.max_gap_s) verdicts_.pop_front();
+  suspects_ = !checking_ && contradicted();
   checking_ = checking_ || suspects_;
   if (e && e->accepted) {
     // The segment estimates keep the filter in check: where they disagree

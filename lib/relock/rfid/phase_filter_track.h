@@ -29,7 +29,7 @@ class PhaseFilterTrack {
   /// `mounts` may be empty when the recording carries them (set_mounts).
   /// `global`: its read_range_m bounds how far off a tag that was read can be.
   PhaseFilterTrack(const core::TagMap& tags, core::AntennaMounts mounts, const SegmentOptions& segment,
-                   const WindowOptions& window, const GlobalStartOptions& global = {});
+                   const WindowOptions& window, const GlobalStartOptions& global);
   void set_mounts(const core::AntennaMounts& mounts) {
     if (mounts_.empty()) mounts_ = mounts;
   }
@@ -71,7 +71,7 @@ class PhaseFilterTrack {
 
  private:
   void predict(PhaseFilter& f, const core::Pose2D& step) const;
-  bool contradicted(double t);
+  bool contradicted();  // over the verdicts of the last max_gap_s
 
   PhaseFilter filter_;
   std::optional<PhaseFilter> marked_;  // the pose marginal at the mark, predicted only

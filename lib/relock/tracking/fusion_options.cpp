@@ -81,6 +81,14 @@ void FusionOptions::validate(const std::string& source) const {
     throw Error(source + ": [fusion] rfid_proposal must be weights or optimal, not '" + rfid_proposal + "'");
   if (between_updates != "odometry" && between_updates != "filter")
     throw Error(source + ": [fusion] between_updates must be odometry or filter, not '" + between_updates + "'");
+  // Keys that act only together are refused alone: a run that names one
+  // would otherwise be the run without it, unsaid.
+  if (rfid_source != "filter" && (filter_pose_at != "segments" || between_updates != "odometry"))
+    throw Error(source + ": [fusion] filter_pose_at = updates and between_updates = filter need rfid_source = filter");
+  if (rfid_proposal == "optimal" && (filter_pose_at != "updates" || segment_information == "channel"))
+    throw Error(source +
+                ": [fusion] rfid_proposal = optimal needs filter_pose_at = updates and a segment_information other than "
+                "channel");
   // The filter's poses bring their own increment (rfid_source); taking
   // another of it would count its information as missing twice.
   if (rfid_source == "filter" && segment_information == "increment")

@@ -884,7 +884,10 @@ ParticleFilterTracker::ParticleFilterTracker(std::string name, std::shared_ptr<c
     m.rfid = std::make_unique<rfid::SegmentPoseEstimator>(rfid->tags, rfid->mounts, rfid->rfid.segment, rfid->rfid.window,
                                                           rfid->rfid.global, start);
     if (rfid->fusion.rfid_source == "filter")
-      m.phase = std::make_unique<rfid::PhaseFilterTrack>(rfid->tags, rfid->mounts, rfid->rfid.segment, rfid->rfid.window);
+      // Its suspicions (suspects()) are not acted on here: the fused
+      // filter's own check of the estimator is the lidar's.
+      m.phase = std::make_unique<rfid::PhaseFilterTrack>(rfid->tags, rfid->mounts, rfid->rfid.segment, rfid->rfid.window,
+                                                         rfid->rfid.global);
   }
   m.o = o;
   m.start = start;

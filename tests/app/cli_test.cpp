@@ -198,7 +198,7 @@ TEST(Cli, RunWithTheIsarTrackerWritesItsEntryTagsAndConfiguration) {
     EXPECT_TRUE(relock::test::exists(d + "/out/" + f)) << f;
   std::ifstream js(d + "/out/summary.json");
   const std::string summary((std::istreambuf_iterator<char>(js)), {});
-  for (const char* key : {"\"isar\": {", "\"followed_by_reason\"", "\"loop\"", "\"sar_reference_error_m\"", "\"isar_s\""})
+  for (const char* key : {"\"isar\": {", "\"followed_by_reason\"", "\"loop\"", "\"sar_reference_error_m\"", "\"refinements\"", "\"isar_s\""})
     EXPECT_NE(summary.find(key), std::string::npos) << key << "\n" << summary;
   std::ifstream ini(d + "/out/config.ini");
   const std::string config((std::istreambuf_iterator<char>(ini)), {});

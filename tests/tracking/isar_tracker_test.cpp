@@ -198,10 +198,23 @@ TEST(IsarTracker, TheJointRefinementComesCloserToTheTruthWithExactPhases) {
   rfid::IsarOptions forward, refine;
   forward.refine_iterations = 0;
   refine.refine_heading = false;  // the heading held, as the comment above has it
-  const auto causal = eval::trajectory_errors(track(r, true, forward)->trajectory(), r.truth);
+  const auto causal_tracker = track(r, true, forward);
+  const auto causal = eval::trajectory_errors(causal_tracker->trajectory(), r.truth);
   const auto refined = eval::trajectory_errors(track(r, true, refine)->trajectory(), r.truth);
   // And with the heading from the refined track's centred chord (the default).
-  const auto headed = eval::trajectory_errors(track(r, true)->trajectory(), r.truth);
+  const auto headed_tracker = track(r, true);
+  const auto headed = eval::trajectory_errors(headed_tracker->trajectory(), r.truth);
+  // Each run is reported (summary.json): none when off; two by default, the
+  // first gaining and stopping by convergence, not at the iteration limit,
+  // with exact phases (5-10 steps measured).
+  EXPECT_TRUE(causal_tracker->isar().refinements().empty());
+  const auto& runs = headed_tracker->isar().refinements();
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(runs[0].stopped_by, "converged");
+  EXPECT_GT(runs[0].iterations, 0u);
+  EXPECT_GT(runs[0].objective_gain, 0.0);
+  EXPECT_GT(runs[0].free_boundaries, 0u);
+  EXPECT_GE(runs[1].objective_gain, 0.0);
   ASSERT_TRUE(headed);
   ASSERT_TRUE(causal && refined);
   EXPECT_LT(refined->ate_mean, causal->ate_mean);

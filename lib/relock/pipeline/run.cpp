@@ -300,6 +300,18 @@ Json isar_json(const tracking::IsarTracker& t) {
     loop.push_back(e);
   }
   j["loop"] = loop;
+  Json refinements = Json::array();
+  for (const auto& r : isar.refinements()) {
+    Json e;
+    e["iterations"] = r.iterations;
+    e["stopped_by"] = r.stopped_by;
+    e["objective_gain"] = number(r.objective_gain);
+    e["reads"] = r.reads;
+    e["links"] = r.links;
+    e["free_boundaries"] = r.free_boundaries;
+    refinements.push_back(e);
+  }
+  j["refinements"] = refinements;
   j["global_start"] = t.global_start() ? segments_json(*t.global_start()) : Json(nullptr);
   return j;
 }

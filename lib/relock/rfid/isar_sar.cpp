@@ -422,6 +422,8 @@ void IsarSar::centre_headings() {
 void IsarSar::refine() {
   core::Trajectory& traj = trajectories_[chosen_];
   const auto& poses = traj.poses();
+  IsarRefinement& report = refinements_.emplace_back();
+  report.stopped_by = "nothing_to_refine";
   if (step_ends_.empty() || poses.size() != history_.size()) return;
   using C = std::complex<double>;
   // Step j runs from boundary j (history_ index bounds[j]) to boundary j + 1.
@@ -515,6 +517,7 @@ void IsarSar::refine() {
   int nb = 0;
   for (std::size_t b = 0; b < bounds.size(); ++b)
     if (free[b]) col[b] = nb, nb += 2;
+  report.reads = reads.size(), report.links = links.size(), report.free_boundaries = static_cast<std::size_t>(nb / 2);
   if (nb == 0) return;
   const int n = nb + static_cast<int>(links.size());
   // The matching function over every read less every step's prior (solve_step's objective, summed).
@@ -531,6 +534,8 @@ void IsarSar::refine() {
   };
   // Complex multiplication by u as a 2 x 2 matrix.
   const auto mul = [](const C& u) { return (Eigen::Matrix2d() << u.real(), -u.imag(), u.imag(), u.real()).finished(); };
+  report.stopped_by = "iteration_limit";
+  double f_start = NAN, f_end = NAN;
   for (unsigned it = 0; it < o_.refine_iterations; ++it) {
     // Each link's reference as the matching function wants it for the
     // boundaries as they are (the weighted circular mean), then one Gauss-Newton
@@ -579,9 +584,13 @@ void IsarSar::refine() {
     A.setFromTriplets(triplets.begin(), triplets.end());
     for (int i = 0; i < n; ++i) A.coeffRef(i, i) += 1e-9 / (o_.phase_std * o_.phase_std);  // what no read sees stays put
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
-    if (ldlt.info() != Eigen::Success) break;
-    const Eigen::VectorXd step = ldlt.solve(grad);
     const double f0 = objective(P, ref);
+    if (it == 0) f_start = f_end = f0;
+    if (ldlt.info() != Eigen::Success) {
+      report.stopped_by = "singular";
+      break;
+    }
+    const Eigen::VectorXd step = ldlt.solve(grad);
     bool gained = false;
     for (double scale = 1.0; scale > 1e-3 && !gained; scale *= 0.5) {
       std::vector<C> Q = P;
@@ -589,10 +598,20 @@ void IsarSar::refine() {
       for (std::size_t b = 0; b < bounds.size(); ++b)
         if (col[b] >= 0) Q[b] += scale * C(step(col[b]), step(col[b] + 1));
       for (std::size_t l = 0; l < links.size(); ++l) c[l] += scale * step(nb + static_cast<int>(l));
-      if (objective(Q, c) > f0) P = std::move(Q), gained = true;
+      const double f = objective(Q, c);
+      if (f > f0) P = std::move(Q), gained = true, f_end = f;
     }
-    if (!gained || step.head(nb).cwiseAbs().maxCoeff() < 1e-5) break;
+    if (!gained) {
+      report.stopped_by = "no_gain";
+      break;
+    }
+    ++report.iterations;
+    if (step.head(nb).cwiseAbs().maxCoeff() < 1e-5) {
+      report.stopped_by = "converged";
+      break;
+    }
   }
+  report.objective_gain = std::isfinite(f_start) ? f_end - f_start : 0.0;
   // The samples placed anew between their refined boundaries.
   core::Trajectory out;
   out.push_back(poses.front());

@@ -98,6 +98,14 @@ struct IsarCandidate {
   bool chosen = false;
 };
 
+/// One run of the chosen trajectory's joint refinement (finish()).
+struct IsarRefinement {
+  unsigned iterations = 0;      // Gauss-Newton steps taken
+  std::string stopped_by;       // converged | no_gain | singular | iteration_limit | nothing_to_refine
+  double objective_gain = 0.0;  // the matching function less the priors: after minus before
+  std::size_t reads = 0, links = 0, free_boundaries = 0;
+};
+
 /// Reads the tracker saw and what became of them.
 struct IsarReadCounts {
   std::size_t used = 0;           // reference reads placed in a step
@@ -134,8 +142,8 @@ class IsarSar {
   /// One odometry sample (the accumulated odometry pose); closes a step
   /// every `step_m` of travel. Samples before start() are ignored.
   void add_odometry(double t, const core::Pose2D& odometry);
-  /// The end of the recording: closes the last step and runs the loop's
-  /// SAR selection.
+  /// The end of the recording: closes the last step, runs the loop's SAR
+  /// selection and refines the chosen trajectory jointly (refine_iterations).
   void finish();
 
   /// The chosen trajectory (before finish(): the loop's first candidate).
@@ -143,6 +151,8 @@ class IsarSar {
   const std::vector<IsarCandidate>& candidates() const { return candidates_; }
   std::size_t chosen() const { return chosen_; }
   const IsarReadCounts& read_counts() const { return reads_count_; }
+  /// The refinement's runs, in order (none when it is off).
+  const std::vector<IsarRefinement>& refinements() const { return refinements_; }
 
  private:
   struct Sample {
@@ -192,6 +202,7 @@ class IsarSar {
   std::map<LinkKey, int> link_index_;
   std::map<LinkKey, std::complex<double>> fixed_references_;  // a later pass's references
   std::vector<char> link_fixed_;                              // per link: its reference is fixed
+  std::vector<IsarRefinement> refinements_;
   std::vector<core::RfidRead> sar_reads_;  // every placed reference read, for the loop's SAR
 
   std::vector<Track> tracks_;

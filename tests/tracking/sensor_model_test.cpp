@@ -147,11 +147,12 @@ TEST(SensorModel, TheOptimalProposalDrawsFromTheKalmanPosteriorAndWeighsByThePre
   const OptimalPoseProposal proposal(z, 1e3, 1e-12);
   std::mt19937_64 rng(7);
   std::normal_distribution<double> n01(0.0, 1.0);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
   constexpr int N = 20000;
   std::vector<Eigen::Vector3d> x;
   std::vector<double> log_w;
   for (int i = 0; i < N; ++i) {
-    const auto [q, lw] = proposal.draw(prior, Q, Eigen::Vector3d(n01(rng), n01(rng), n01(rng)));
+    const auto [q, lw] = proposal.draw(prior, Q, Eigen::Vector3d(n01(rng), n01(rng), n01(rng)), u01(rng));
     x.emplace_back(q.x - post.pose.x, q.y - post.pose.y, core::wrap_to_pi(q.yaw - post.pose.yaw));
     log_w.push_back(lw);
   }
@@ -164,14 +165,24 @@ TEST(SensorModel, TheOptimalProposalDrawsFromTheKalmanPosteriorAndWeighsByThePre
     EXPECT_LE(std::abs(mean(k)), 4 * std::sqrt(var / N)) << "axis " << k;
     EXPECT_NEAR(cov(k, k), var, 4 * var * std::sqrt(2.0 / N)) << "axis " << k;
   }
+  // The correlations too (a sample covariance's std: sqrt((P_ii P_jj + P_ij^2) / N)).
+  const Eigen::Matrix3d& P = post.covariance;
+  for (int i = 0; i < 3; ++i)
+    for (int j = i + 1; j < 3; ++j)
+      EXPECT_NEAR(cov(i, j), P(i, j), 4 * std::sqrt((P(i, i) * P(j, j) + P(i, j) * P(i, j)) / N)) << i << ", " << j;
   // The predictive likelihood, N(z; prior, Q + R), the same for every draw.
   const Eigen::Vector3d d(z.pose.x - prior.x, z.pose.y - prior.y, core::wrap_to_pi(z.pose.yaw - prior.yaw));
   const double expected = std::log1p(-1e-12) - 0.5 * d.dot((Q + R).inverse() * d);
   for (const double lw : log_w) ASSERT_NEAR(lw, expected, 1e-9);
-  // A prior far beyond the gate keeps the floor's share, not less.
+  // A prior far beyond the gate keeps the floor's share, not less, and the
+  // measurement, an outlier to it, does not move it (its inlier share is
+  // e^-(1 m)^2/2(Q+R) against the floor's: nil).
   const OptimalPoseProposal robust(z, 16.27, 0.05);
-  const auto far = robust.draw({prior.x + 1.0, prior.y, prior.yaw}, Q, Eigen::Vector3d::Zero());
+  const core::Pose2D far_prior{prior.x + 1.0, prior.y, prior.yaw};
+  const auto far = robust.draw(far_prior, Q, Eigen::Vector3d::Zero(), 0.0);
   EXPECT_NEAR(far.second, std::log(0.05) - 0.5 * 16.27, 1e-6);
+  EXPECT_DOUBLE_EQ(far.first.x, far_prior.x);
+  EXPECT_DOUBLE_EQ(far.first.y, far_prior.y);
 }
 
 }  // namespace

@@ -709,11 +709,12 @@ struct ParticleFilterTracker::Impl {
     phase->mark();
     const OptimalPoseProposal proposal(w, f.gate_chi2, f.outlier_weight);
     std::normal_distribution<double> n01(0.0, 1.0);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
     for (std::size_t i = 0; i < from.size(); ++i) {
       Eigen::Matrix3d rot = Eigen::Matrix3d::Identity();
       rot.topLeftCorner<2, 2>() << std::cos(from[i].yaw), -std::sin(from[i].yaw), std::sin(from[i].yaw), std::cos(from[i].yaw);
       const auto [q, log_w] = proposal.draw(compose(from[i], *motion_mean), rot * motion_cov * rot.transpose(),
-                                            Eigen::Vector3d(n01(rng), n01(rng), n01(rng)));
+                                            Eigen::Vector3d(n01(rng), n01(rng), n01(rng)), u01(rng));
       auto& p = pdf.m_particles[i];
       p.d = mrpt::math::TPose2D(q.x, q.y, q.yaw);
       p.log_w += log_w;

@@ -41,17 +41,20 @@ OptimalPoseProposal::OptimalPoseProposal(PoseMeasurement m, double gate_chi2, do
     : m_(m), log_inlier_(std::log1p(-outlier_weight)), log_floor_(std::log(outlier_weight) - 0.5 * gate_chi2) {}
 
 std::pair<core::Pose2D, double> OptimalPoseProposal::draw(const core::Pose2D& prior_mean, const Eigen::Matrix3d& Q,
-                                                          const Eigen::Vector3d& normal) const {
+                                                          const Eigen::Vector3d& normal, double uniform) const {
   const Eigen::LDLT<Eigen::Matrix3d> S(Q + m_.covariance);
   const Eigen::Vector3d d(m_.pose.x - prior_mean.x, m_.pose.y - prior_mean.y, core::wrap_to_pi(m_.pose.yaw - prior_mean.yaw));
-  const Eigen::Matrix3d K = S.solve(Q).transpose();  // Q S^-1, both symmetric
+  const double a = log_inlier_ - 0.5 * d.dot(S.solve(d));
+  // The posterior is a mixture too: the Kalman update's share e^a, the
+  // prior's (an outlier measurement says nothing) the floor's.
+  const bool inlier = uniform < 1.0 / (1.0 + std::exp(log_floor_ - a));
+  const Eigen::Matrix3d K = inlier ? Eigen::Matrix3d(S.solve(Q).transpose()) : Eigen::Matrix3d::Zero();  // Q S^-1
   Eigen::Matrix3d P = (Eigen::Matrix3d::Identity() - K) * Q;
   P = 0.5 * (P + P.transpose());
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(P);
   const Eigen::Vector3d x =
       K * d + eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().cwiseProduct(normal);
   const core::Pose2D out{prior_mean.x + x.x(), prior_mean.y + x.y(), core::wrap_to_pi(prior_mean.yaw + x.z())};
-  const double a = log_inlier_ - 0.5 * d.dot(S.solve(d));
   return {out, std::max(a, log_floor_) + std::log1p(std::exp(-std::abs(a - log_floor_)))};
 }
 

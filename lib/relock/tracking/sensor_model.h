@@ -60,16 +60,20 @@ class RobustPoseMeasurementModel : public SensorModel {
 /// that prior updated by the measurement, N(prior_mean + K d, (I - K) Q)
 /// with d = z - prior_mean (heading wrapped), K = Q (Q + R)^-1, and weighs
 /// with the predictive likelihood of the measurement, N(z; prior_mean,
-/// Q + R), mixed with RobustPoseMeasurementModel's floor. The normalizer
-/// |Q + R|^-1/2 is left out: it is the same for particles whose Q differs
-/// by a rotation only.
+/// Q + R), mixed with RobustPoseMeasurementModel's floor; the draw is
+/// mixed alike (from the prior unchanged with the floor's share: an
+/// outlier measurement moves no particle). The normalizer |Q + R|^-1/2 is
+/// left out: particles' Q differ by their heading's rotation only, which
+/// leaves it unchanged where R is isotropic in x, y and changes it
+/// negligibly at a cloud's degree of heading spread otherwise.
 class OptimalPoseProposal {
  public:
   OptimalPoseProposal(PoseMeasurement m, double gate_chi2, double outlier_weight);
-  /// `normal`: three independent standard normal draws. Returns the drawn
-  /// pose and the log-likelihood to add to the particle's log-weight.
+  /// `normal`: three independent standard normal draws, `uniform` one in
+  /// [0, 1) (inlier or outlier). Returns the drawn pose and the
+  /// log-likelihood to add to the particle's log-weight.
   std::pair<core::Pose2D, double> draw(const core::Pose2D& prior_mean, const Eigen::Matrix3d& Q,
-                                       const Eigen::Vector3d& normal) const;
+                                       const Eigen::Vector3d& normal, double uniform) const;
 
  private:
   PoseMeasurement m_;

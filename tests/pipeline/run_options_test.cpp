@@ -67,7 +67,7 @@ TEST(RunOptions, RfidSectionsSaveAndLoadSymmetrically) {
 
 TEST(RunOptions, IsarSectionSavesAndLoadsSymmetrically) {
   RunOptions a = RunOptions::load(demo(), {"isar.step_m=0.2", "isar.heading_ranges_deg=3 6", "isar.prior=constant_velocity",
-                                           "trackers.enabled=odometry isar"});
+                                           "isar.refine_rigid_steps=true", "trackers.enabled=odometry isar"});
   const std::string saved = test::temp_dir("run_options_isar") + "/config.ini";
   a.save(saved);
   const RunOptions b = RunOptions::load(saved);
@@ -76,6 +76,7 @@ TEST(RunOptions, IsarSectionSavesAndLoadsSymmetrically) {
   EXPECT_NEAR(b.isar.heading_ranges()[1], 6 * M_PI / 180, 1e-12);
   EXPECT_EQ(b.isar.length_ranges(), a.isar.length_ranges());
   EXPECT_EQ(b.isar.prior, "constant_velocity");
+  EXPECT_TRUE(b.isar.refine_rigid_steps);
   EXPECT_EQ(b.trackers.enabled, (std::vector<std::string>{"odometry", "isar"}));
 }
 

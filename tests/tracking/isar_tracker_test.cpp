@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "relock/core/error.h"
 #include "relock/eval/trajectory_metrics.h"
+#include "relock/rfid/phase_model.h"
 #include "relock/rfid/tag_localization.h"
 #include "relock/sim/simulator.h"
 #include "relock/tracking/odometry_tracker.h"
@@ -222,6 +224,98 @@ TEST(IsarTracker, TheJointRefinementComesCloserToTheTruthWithExactPhases) {
   // better than the causal chord's, and so are the positions refined with it.
   EXPECT_LT(headed->yaw_rmse_deg, causal->yaw_rmse_deg);
   EXPECT_LT(headed->ate_mean, refined->ate_mean);
+}
+
+// The causal pass alone, the refinement with the causal heading held, and
+// with the heading step too, against the truth (rigid steps as `rigid`).
+struct Refinements {
+  std::optional<eval::TrajectoryErrors> causal, refined, headed;
+  rfid::IsarRefinement run;  // the held-heading refinement's report
+  std::size_t steps = 0;     // its chosen trajectory's steps
+};
+Refinements refinements(const Recording& r, bool rigid) {
+  rfid::IsarOptions forward, refine, headed;
+  forward.refine_iterations = 0;
+  refine.refine_heading = false;
+  refine.refine_rigid_steps = headed.refine_rigid_steps = rigid;
+  Refinements out;
+  out.causal = eval::trajectory_errors(track(r, true, forward)->trajectory(), r.truth);
+  const auto refined = track(r, true, refine);
+  out.refined = eval::trajectory_errors(refined->trajectory(), r.truth);
+  out.run = refined->isar().refinements().at(0);
+  out.steps = refined->isar().candidates()[refined->isar().chosen()].steps.steps;
+  out.headed = eval::trajectory_errors(track(r, true, headed)->trajectory(), r.truth);
+  return out;
+}
+
+// The same with turns in place (a 1 m square driven by waypoints, 90 degrees
+// on the spot at each corner): a turn's steps have no chord (the antennas
+// travel, the robot's centre does not), so they cannot scale; the chain of
+// boundaries must still run through them, or each corner pins the causal
+// error it reached and the refinement gains only between corners.
+TEST(IsarTracker, TheJointRefinementRunsThroughTurnsInPlace) {
+  const Recording r = simulate("lab_o.ini",
+                               {"rfid.sigma_phase=0", "rfid.rho=0", "rfid.shadowing_db=0", "path.type=waypoints",
+                                "path.waypoints=3.5 0.9; 3.5 1.9; 2.5 1.9; 2.5 0.9"},
+                               "isar_refine_turns");
+  const Refinements e = refinements(r, true);
+  ASSERT_TRUE(e.causal && e.refined && e.headed);
+  ASSERT_TRUE(std::isfinite(e.refined->ate_max) && std::isfinite(e.headed->ate_max));
+  // Every boundary but the given start moves: none is pinned by a corner.
+  EXPECT_EQ(e.run.free_boundaries, e.steps);
+  EXPECT_LT(e.refined->ate_mean, e.causal->ate_mean);
+  EXPECT_LT(e.headed->ate_mean, e.causal->ate_mean);
+}
+
+// Reversing (the simulator drives forward only, so the run is built here):
+// lab_o's tags and antennas, 1 cm odometry samples at 0.2 m/s with a
+// seeded error of 0.6 mm and 0.1 degree per sample, one exact-phase read
+// per reference tag within 3.5 m and antenna per sample. The robot drives
+// 1.05 m forward, 0.3 m back, 1.05 m forward, 0.3 m back, 0.6 m forward:
+// a 0.1 m step then holds each reversal in its middle, its chord ~0.
+TEST(IsarTracker, TheJointRefinementHoldsReversalsInsideAStep) {
+  const Recording lab = simulate("lab_o.ini", {"path.length=0.1"}, "isar_refine_reversals");
+  Recording r;
+  r.tags = lab.tags, r.mounts = lab.mounts;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> along(0.0, 0.0006), turn(0.0, 0.1 * M_PI / 180);
+  core::Pose2D truth{1.5, 1.0, 0.0}, odo = truth;
+  double t = 100.0;
+  std::vector<core::TimedPose2D> poses{{t, truth}};
+  r.events.push_back(io::OdometryEvent{{t, odo}, ""});
+  for (const double leg : {1.05, -0.3, 1.05, -0.3, 0.6}) {
+    for (int i = 0; i < static_cast<int>(std::round(std::abs(leg) / 0.01)); ++i) {
+      const double ds = std::copysign(0.01, leg);
+      truth = core::compose(truth, {ds, 0.0, 0.0});
+      odo = core::compose(odo, {ds + along(rng), 0.0, turn(rng)});
+      t += 0.05;
+      poses.push_back({t, truth});
+      r.events.push_back(io::OdometryEvent{{t, odo}, ""});
+      io::RfidEvent reads{t, {}, {}, ""};
+      for (const auto& m : r.mounts) {
+        const core::Pose2D a = core::compose(truth, {m.x, m.y, m.yaw});
+        for (const auto& tag : r.tags.tags()) {
+          if (tag.role != core::TagRole::kReference) continue;
+          const double d = std::sqrt(std::pow(a.x - *tag.x, 2) + std::pow(a.y - *tag.y, 2) + std::pow(m.z - *tag.z, 2));
+          if (d > 3.5) continue;
+          core::RfidRead read;
+          read.t = t, read.epc = tag.epc, read.antenna = m.port;
+          read.phase = std::fmod(rfid::round_trip_phase(d, read.freq), 2 * M_PI);
+          if (read.phase < 0) read.phase += 2 * M_PI;
+          reads.reads.push_back(read);
+        }
+      }
+      r.events.push_back(reads);
+    }
+  }
+  r.truth = core::Trajectory(std::move(poses));
+  const Refinements e = refinements(r, true);
+  ASSERT_TRUE(e.causal && e.refined && e.headed);
+  ASSERT_TRUE(std::isfinite(e.refined->ate_max) && std::isfinite(e.headed->ate_max));
+  EXPECT_GT(e.run.objective_gain, 0.0);
+  EXPECT_LT(e.refined->ate_mean, e.causal->ate_mean);
+  EXPECT_LT(e.refined->ate_max, e.causal->ate_max);
+  EXPECT_LT(e.headed->ate_mean, e.causal->ate_mean);
 }
 
 // The bundled corridor_bench (sigma_phase 0.1 rad, rho 0.3, odometry 2 mm

@@ -54,6 +54,10 @@ void IsarOptions::bind(core::IniSection& s) {
       .add("refine_heading", refine_heading,
            "refinement: then the robot's heading from the refined track's chord centred on each pose over "
            "heading_baseline_m, and the refinement once more")
+      .add("refine_rigid_steps", refine_rigid_steps,
+           "refinement: a step whose odometry chord is under half its travel (a turn in place, a reversal) moves "
+           "rigidly, its end free about its odometry, and no boundary but the start is pinned; false: such a step "
+           "scales if its chord is over 0.1 mm, and pins its boundaries if not")
       .add("read_correlation_m", read_correlation_m,
            "refinement: a link's reads within this much travel share their multipath error and weigh as one")
       .add("max_read_delay_s", max_read_delay_s,
@@ -435,30 +439,46 @@ void IsarSar::refine() {
   for (std::size_t b = 0; b < bounds.size(); ++b) P[b] = {poses[bounds[b]].pose.x, poses[bounds[b]].pose.y};
   // Each step's odometry chord in its first sample's frame, and its prior
   // as solve_step weighs it (headings held: the robot's yaw stays the forward pass's).
-  std::vector<C> chord(n_steps);
-  std::vector<double> l0(n_steps), sl(n_steps), sh(n_steps), yaw_start(n_steps);
+  // A step scales (its odometry shape stretched and turned onto its
+  // boundaries) only if it goes somewhere: its chord at least half its
+  // travel. A turn in place or a reversal has a chord far shorter than the
+  // path inside it, which scaling would blow up (u = rel / chord ~ 500);
+  // such a step moves rigidly: its odometry shape turned by the held yaw at
+  // its start (placed), its end free about it by the odometry's isotropic
+  // sl, so that the chain of boundaries runs through it.
+  std::vector<C> chord(n_steps), placed(n_steps);
+  std::vector<double> l0(n_steps), sl(n_steps), sh(n_steps), yaw_start(n_steps), span(n_steps);
   std::vector<char> scalable(n_steps);
+  const bool rigid = o_.refine_rigid_steps;
   for (std::size_t j = 0; j < n_steps; ++j) {
     const core::Pose2D c = core::relative(history_[bounds[j + 1]].odometry, history_[bounds[j]].odometry);
     chord[j] = {c.x, c.y};
     l0[j] = std::abs(chord[j]);
-    scalable[j] = l0[j] > 1e-4;
-    const double ds = std::max(history_[bounds[j + 1]].travel - history_[bounds[j]].travel, 1e-3);
-    sl[j] = noise_.std_xy * std::sqrt(ds), sh[j] = noise_.std_yaw * std::sqrt(ds);
+    span[j] = history_[bounds[j + 1]].travel - history_[bounds[j]].travel;
+    scalable[j] = rigid ? l0[j] > 1e-9 && l0[j] >= 0.5 * span[j] : l0[j] > 1e-4;
     yaw_start[j] = poses[bounds[j]].pose.yaw;
+    placed[j] = std::polar(1.0, yaw_start[j]) * chord[j];
+    const double ds = std::max(span[j], 1e-3);
+    sl[j] = noise_.std_xy * std::sqrt(ds), sh[j] = noise_.std_yaw * std::sqrt(ds);
   }
-  // The start stays (it is given); a boundary moves only between steps
-  // whose length can vary (a turn in place has none), the last with its step.
-  std::vector<char> free(bounds.size(), 0);
-  for (std::size_t b = 1; b < bounds.size(); ++b)
+  // The share of step j's travel done at travel s: how much of its end's
+  // move a rigid step's inside takes (none at its start, all at its end).
+  const auto share = [&](std::size_t j, double s) {
+    return span[j] > 0 ? std::clamp((s - history_[bounds[j]].travel) / span[j], 0.0, 1.0) : 0.0;
+  };
+  // The start stays (it is given); every other boundary moves, but for
+  // the earlier rule's: only between steps that scale, the last with its step.
+  std::vector<char> free(bounds.size(), 1);
+  free[0] = 0;
+  for (std::size_t b = 1; b < bounds.size() && !rigid; ++b)
     free[b] = scalable[b - 1] && (b == n_steps || scalable[b]);
 
   // The reads, each in its step: the robot's position there as the step's
-  // odometry shape (relative to its first sample; in a step that cannot
-  // scale, its offset from the step's start as placed), its held yaw.
+  // odometry shape (relative to its first sample; by the earlier rule, in a
+  // step that cannot scale, its offset from the step's start as placed), its held yaw.
   struct Read {
     std::size_t step;
-    C rel;
+    C u, base;  // the robot at from + u (to - from) + base
     double yaw;
     int antenna, tag;
     double wavenumber, phase;
@@ -490,17 +510,24 @@ void IsarSar::refine() {
     const std::size_t link = links.emplace(key, links.size()).first->second;
     const long cell = static_cast<long>(std::floor(travel / o_.read_correlation_m));
     ++cell_reads[{link, cell}];
-    const C rel = scalable[j] ? C(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y))
-                              : C(poses[i0].pose.x + f * (poses[i1].pose.x - poses[i0].pose.x),
-                                  poses[i0].pose.y + f * (poses[i1].pose.y - poses[i0].pose.y)) - P[j];
-    reads.push_back({j, rel, yaw, antenna, tag, round_trip_wavenumber(r.freq), r.phase, link, cell});
+    C u, base(0.0, 0.0);
+    if (scalable[j]) {
+      u = C(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y)) / chord[j];
+    } else if (!rigid) {
+      u = 0.0;
+      base = C(poses[i0].pose.x + f * (poses[i1].pose.x - poses[i0].pose.x),
+               poses[i0].pose.y + f * (poses[i1].pose.y - poses[i0].pose.y)) - P[j];
+    } else {
+      u = share(j, travel);
+      base = std::polar(1.0, yaw_start[j]) * C(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y)) - u * placed[j];
+    }
+    reads.push_back({j, u, base, yaw, antenna, tag, round_trip_wavenumber(r.freq), r.phase, link, cell});
   }
   for (auto& r : reads)
     r.weight = 1.0 / static_cast<double>(cell_reads[{r.link, r.cell}]) / (o_.phase_std * o_.phase_std);
-  // The robot's position in step j is linear in its boundaries: from + u (to - from), u = rel / chord.
-  const auto robot_at = [&](const Read& r, const C& from, const C& to) {
-    return scalable[r.step] ? from + r.rel / chord[r.step] * (to - from) : from + r.rel;
-  };
+  // The robot's position in step j is linear in its boundaries: u = rel / chord
+  // in a step that scales; in a rigid one its share of the end's move.
+  const auto robot_at = [&](const Read& r, const C& from, const C& to) { return from + r.u * (to - from) + r.base; };
   // The read's phase residual and its gradient with respect to the robot's position.
   const auto residual = [&](const Read& r, const C& robot, Eigen::Vector2d* grad) {
     const auto& m = mounts_[static_cast<std::size_t>(r.antenna)];
@@ -525,7 +552,10 @@ void IsarSar::refine() {
     double f = 0;
     for (const auto& r : reads) f += r.weight * std::cos(residual(r, robot_at(r, Q[r.step], Q[r.step + 1]), nullptr) - c[r.link]);
     for (std::size_t j = 0; j < n_steps; ++j) {
-      if (!scalable[j]) continue;
+      if (!scalable[j]) {
+        if (rigid) f -= 0.5 * std::norm((Q[j + 1] - Q[j] - placed[j]) / sl[j]);
+        continue;
+      }
       const C d = Q[j + 1] - Q[j];
       const double dl = std::abs(d) - l0[j], dyaw = core::wrap_to_pi(std::arg(d) - std::arg(chord[j]) - yaw_start[j]);
       f -= 0.5 * (dl / sl[j]) * (dl / sl[j]) + 0.5 * (dyaw / sh[j]) * (dyaw / sh[j]);
@@ -561,15 +591,25 @@ void IsarSar::refine() {
       Eigen::Vector2d de;
       const std::size_t j = r.step;
       const double e = core::wrap_to_pi(residual(r, robot_at(r, P[j], P[j + 1]), &de) - ref[r.link]);
-      const C u = scalable[j] ? r.rel / chord[j] : C(0.0, 0.0);
       J.clear();
-      jacobian_of(j, de.transpose() * mul(1.0 - u));
-      jacobian_of(j + 1, de.transpose() * mul(u));
+      jacobian_of(j, de.transpose() * mul(1.0 - r.u));
+      jacobian_of(j + 1, de.transpose() * mul(r.u));
       J.emplace_back(nb + static_cast<int>(r.link), -1.0);
       add(-r.weight * std::sin(e), r.weight * std::max(std::cos(e), 0.0));
     }
     for (std::size_t j = 0; j < n_steps; ++j) {
-      if (!scalable[j]) continue;
+      if (!scalable[j] && !rigid) continue;
+      if (!scalable[j]) {
+        const C v = (P[j + 1] - P[j] - placed[j]) / sl[j];
+        for (const auto& [vi, g] :
+             {std::pair{v.real(), Eigen::RowVector2d(1.0, 0.0)}, std::pair{v.imag(), Eigen::RowVector2d(0.0, 1.0)}}) {
+          J.clear();
+          jacobian_of(j, -g / sl[j]);
+          jacobian_of(j + 1, g / sl[j]);
+          add(-vi, 1.0);
+        }
+        continue;
+      }
       const C d = P[j + 1] - P[j];
       const double len = std::abs(d), dl = len - l0[j], dyaw = core::wrap_to_pi(std::arg(d) - std::arg(chord[j]) - yaw_start[j]);
       const Eigen::RowVector2d gl(d.real() / len, d.imag() / len), gy(-d.imag() / (len * len), d.real() / (len * len));
@@ -619,6 +659,8 @@ void IsarSar::refine() {
     for (std::size_t k = bounds[j] + 1; k <= bounds[j + 1]; ++k) {
       const core::Pose2D r = core::relative(history_[k].odometry, history_[bounds[j]].odometry);
       const C q = scalable[j] ? P[j] + C(r.x, r.y) * ((P[j + 1] - P[j]) / chord[j])
+                  : rigid     ? P[j] + std::polar(1.0, yaw_start[j]) * C(r.x, r.y) +
+                                    share(j, history_[k].travel) * (P[j + 1] - P[j] - placed[j])
                               : P[j] + C(poses[k].pose.x - poses[bounds[j]].pose.x, poses[k].pose.y - poses[bounds[j]].pose.y);
       out.push_back({poses[k].t, {q.real(), q.imag(), poses[k].pose.yaw}});
     }

@@ -63,6 +63,11 @@ struct IsarOptions {
   // Then the robot's heading from the refined track's chord centred on each
   // pose (over heading_baseline_m), and the refinement once more with it.
   bool refine_heading = true;
+  // A step whose chord is under half its travel (a turn in place, a
+  // reversal) moves rigidly with its end free about its odometry, so that
+  // the chain of boundaries runs through it; off: it scales if its chord is
+  // over 0.1 mm and pins both its boundaries if not (the earlier rule).
+  bool refine_rigid_steps = false;
   // The refinement weighs a link's reads within this much travel as one:
   // multipath errs alike over it ([segment] read_correlation_m's value).
   double read_correlation_m = 0.05;

@@ -394,10 +394,15 @@ struct ParticleFilterTracker::Impl {
     Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
     F(0, 2) = -(to.y - from.y);
     F(1, 2) = to.x - from.x;
-    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-    R.topLeftCorner<2, 2>() << std::cos(from.yaw), -std::sin(from.yaw), std::sin(from.yaw), std::cos(from.yaw);
     channel->pose = to;
-    channel->covariance = F * channel->covariance * F.transpose() + R * motion_cov * R.transpose();
+    channel->covariance = F * channel->covariance * F.transpose() + motion_cov_in_map(from.yaw);
+  }
+
+  // The last step's motion noise (robot frame) for a robot heading `yaw`.
+  Eigen::Matrix3d motion_cov_in_map(double yaw) const {
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    R.topLeftCorner<2, 2>() << std::cos(yaw), -std::sin(yaw), std::sin(yaw), std::cos(yaw);
+    return R * motion_cov * R.transpose();
   }
 
   // The odometry's motion since the last update, in the robot's frame then.
@@ -702,18 +707,15 @@ struct ParticleFilterTracker::Impl {
     if (!(dm.dot((covariance() + gated).ldlt().solve(dm)) <= f.gate_chi2)) return false;
     core::PoseMeasurement w = whole;
     w.covariance = gated;
-    if (const auto prior = phase->since_mark()) {
-      w = information_increment(whole, prior->first, prior->second, f.unmeasured_std_xy, f.unmeasured_std_yaw);
+    if (const auto increment = take_phase_increment(whole)) {
+      w = *increment;
       w.covariance *= f.filter_covariance_scale;
     }
-    phase->mark();
     const OptimalPoseProposal proposal(w, f.gate_chi2, f.outlier_weight);
     std::normal_distribution<double> n01(0.0, 1.0);
     std::uniform_real_distribution<double> u01(0.0, 1.0);
     for (std::size_t i = 0; i < from.size(); ++i) {
-      Eigen::Matrix3d rot = Eigen::Matrix3d::Identity();
-      rot.topLeftCorner<2, 2>() << std::cos(from[i].yaw), -std::sin(from[i].yaw), std::sin(from[i].yaw), std::cos(from[i].yaw);
-      const auto [q, log_w] = proposal.draw(compose(from[i], *motion_mean), rot * motion_cov * rot.transpose(),
+      const auto [q, log_w] = proposal.draw(compose(from[i], *motion_mean), motion_cov_in_map(from[i].yaw),
                                             Eigen::Vector3d(n01(rng), n01(rng), n01(rng)), u01(rng));
       auto& p = pdf.m_particles[i];
       p.d = mrpt::math::TPose2D(q.x, q.y, q.yaw);
@@ -752,15 +754,25 @@ struct ParticleFilterTracker::Impl {
   // again or an injection, weighs whole.
   void take_filter_pose(const core::Pose2D& odometry) {
     if (!phase || !phase->live()) return;
-    const auto& f = fusion.fusion;
     core::PoseMeasurement z;
     z.pose = phase->pose();
     z.covariance = phase->covariance();
-    std::optional<core::PoseMeasurement> increment;
-    if (const auto prior = phase->since_mark(); prior && f.segment_information != "channel")
-      increment = information_increment(z, prior->first, prior->second, f.unmeasured_std_xy, f.unmeasured_std_yaw);
-    phase->mark();
+    std::optional<core::PoseMeasurement> increment = take_phase_increment(z);
+    // The channel takes its own increment, against the filter's copy.
+    if (fusion.fusion.segment_information == "channel") increment.reset();
     add_pending({z, odometry, false, increment, true, false});
+  }
+
+  // What the phase filter's pose `now` gained since the pose weighed last
+  // (none for its first, or after it started again or an injection), and
+  // `now` marked as the last weighed.
+  std::optional<core::PoseMeasurement> take_phase_increment(const core::PoseMeasurement& now) {
+    std::optional<core::PoseMeasurement> increment;
+    if (const auto prior = phase->since_mark())
+      increment = information_increment(now, prior->first, prior->second, fusion.fusion.unmeasured_std_xy,
+                                        fusion.fusion.unmeasured_std_yaw);
+    phase->mark();
+    return increment;
   }
 
   void add_pending(PendingPose p) {

@@ -1,9 +1,17 @@
 #include "relock/tracking/sensor_model.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 namespace relock::tracking {
+namespace {
+
+// log(e^a + e^b), without overflow: a Gaussian's log-likelihood mixed with
+// the heavy tail's floor.
+double log_sum_exp(double a, double b) { return std::max(a, b) + std::log1p(std::exp(-std::abs(a - b))); }
+
+}  // namespace
 
 PoseMeasurementModel::PoseMeasurementModel(std::string name, PoseMeasurement m)
     : name_(std::move(name)), m_(m), information_(m.covariance.inverse()) {}
@@ -31,9 +39,7 @@ double RobustPoseMeasurementModel::distance2(const core::Pose2D& p) const {
 
 void RobustPoseMeasurementModel::weigh(const std::vector<core::Pose2D>& particles, std::vector<double>& log_w) const {
   for (std::size_t i = 0; i < particles.size(); ++i) {
-    const double a = log_inlier_ - 0.5 * distance2(particles[i]), b = log_floor_;
-    // log(e^a + e^b), without overflow
-    log_w[i] += std::max(a, b) + std::log1p(std::exp(-std::abs(a - b)));
+    log_w[i] += log_sum_exp(log_inlier_ - 0.5 * distance2(particles[i]), log_floor_);
   }
 }
 
@@ -55,7 +61,7 @@ std::pair<core::Pose2D, double> OptimalPoseProposal::draw(const core::Pose2D& pr
   const Eigen::Vector3d x =
       K * d + eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().cwiseProduct(normal);
   const core::Pose2D out{prior_mean.x + x.x(), prior_mean.y + x.y(), core::wrap_to_pi(prior_mean.yaw + x.z())};
-  return {out, std::max(a, log_floor_) + std::log1p(std::exp(-std::abs(a - log_floor_)))};
+  return {out, log_sum_exp(a, log_floor_)};
 }
 
 PoseMeasurement information_increment(const PoseMeasurement& posterior, const core::Pose2D& prior_pose,

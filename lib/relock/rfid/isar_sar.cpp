@@ -1,7 +1,9 @@
 #include "relock/rfid/isar_sar.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include <Eigen/Dense>
@@ -547,19 +549,25 @@ void IsarSar::refine() {
   report.reads = reads.size(), report.links = links.size(), report.free_boundaries = static_cast<std::size_t>(nb / 2);
   if (nb == 0) return;
   const int n = nb + static_cast<int>(links.size());
+  // Step j's odometry prior as two residuals in their stds: a scalable
+  // step's length and heading (solve_step's), a rigid one's end off its
+  // placed shape in x and y (none without refine_rigid_steps).
+  const auto prior_residuals = [&](std::size_t j, const std::vector<C>& Q) -> std::optional<std::array<double, 2>> {
+    const C d = Q[j + 1] - Q[j];
+    if (!scalable[j]) {
+      if (!rigid) return std::nullopt;
+      const C v = (d - placed[j]) / sl[j];
+      return std::array<double, 2>{v.real(), v.imag()};
+    }
+    const double dl = std::abs(d) - l0[j], dyaw = core::wrap_to_pi(std::arg(d) - std::arg(chord[j]) - yaw_start[j]);
+    return std::array<double, 2>{dl / sl[j], dyaw / sh[j]};
+  };
   // The matching function over every read less every step's prior (solve_step's objective, summed).
   const auto objective = [&](const std::vector<C>& Q, const std::vector<double>& c) {
     double f = 0;
     for (const auto& r : reads) f += r.weight * std::cos(residual(r, robot_at(r, Q[r.step], Q[r.step + 1]), nullptr) - c[r.link]);
-    for (std::size_t j = 0; j < n_steps; ++j) {
-      if (!scalable[j]) {
-        if (rigid) f -= 0.5 * std::norm((Q[j + 1] - Q[j] - placed[j]) / sl[j]);
-        continue;
-      }
-      const C d = Q[j + 1] - Q[j];
-      const double dl = std::abs(d) - l0[j], dyaw = core::wrap_to_pi(std::arg(d) - std::arg(chord[j]) - yaw_start[j]);
-      f -= 0.5 * (dl / sl[j]) * (dl / sl[j]) + 0.5 * (dyaw / sh[j]) * (dyaw / sh[j]);
-    }
+    for (std::size_t j = 0; j < n_steps; ++j)
+      if (const auto v = prior_residuals(j, Q)) f -= 0.5 * (*v)[0] * (*v)[0] + 0.5 * (*v)[1] * (*v)[1];
     return f;
   };
   // Complex multiplication by u as a 2 x 2 matrix.
@@ -598,26 +606,23 @@ void IsarSar::refine() {
       add(-r.weight * std::sin(e), r.weight * std::max(std::cos(e), 0.0));
     }
     for (std::size_t j = 0; j < n_steps; ++j) {
-      if (!scalable[j] && !rigid) continue;
+      const auto v = prior_residuals(j, P);
+      if (!v) continue;
+      // Each residual's gradient with respect to the step's end (its start: the negative).
+      std::array<Eigen::RowVector2d, 2> g;
       if (!scalable[j]) {
-        const C v = (P[j + 1] - P[j] - placed[j]) / sl[j];
-        for (const auto& [vi, g] :
-             {std::pair{v.real(), Eigen::RowVector2d(1.0, 0.0)}, std::pair{v.imag(), Eigen::RowVector2d(0.0, 1.0)}}) {
-          J.clear();
-          jacobian_of(j, -g / sl[j]);
-          jacobian_of(j + 1, g / sl[j]);
-          add(-vi, 1.0);
-        }
-        continue;
+        g = {Eigen::RowVector2d(1.0 / sl[j], 0.0), Eigen::RowVector2d(0.0, 1.0 / sl[j])};
+      } else {
+        const C d = P[j + 1] - P[j];
+        const double len = std::abs(d);
+        g = {Eigen::RowVector2d(d.real() / len, d.imag() / len) / sl[j],
+             Eigen::RowVector2d(-d.imag() / (len * len), d.real() / (len * len)) / sh[j]};
       }
-      const C d = P[j + 1] - P[j];
-      const double len = std::abs(d), dl = len - l0[j], dyaw = core::wrap_to_pi(std::arg(d) - std::arg(chord[j]) - yaw_start[j]);
-      const Eigen::RowVector2d gl(d.real() / len, d.imag() / len), gy(-d.imag() / (len * len), d.real() / (len * len));
-      for (const auto& [v, g, sd] : {std::tuple{dl, gl, sl[j]}, std::tuple{dyaw, gy, sh[j]}}) {
+      for (int k = 0; k < 2; ++k) {
         J.clear();
-        jacobian_of(j, -g / sd);
-        jacobian_of(j + 1, g / sd);
-        add(-v / sd, 1.0);
+        jacobian_of(j, -g[k]);
+        jacobian_of(j + 1, g[k]);
+        add(-(*v)[k], 1.0);
       }
     }
     Eigen::SparseMatrix<double> A(n, n);

@@ -3,7 +3,14 @@
 #include <algorithm>
 #include <cmath>
 
+#include "relock/core/pose.h"
+
 namespace relock::rfid {
+
+RssiSample RssiSample::at(double rssi_db, const Eigen::Vector3d& antenna, double boresight, const Eigen::Vector3d& tag) {
+  return {rssi_db, (antenna - tag).norm(),
+          core::wrap_to_pi(std::atan2(tag.y() - antenna.y(), tag.x() - antenna.x()) - boresight)};
+}
 
 double multipath_phase_variance(const std::vector<RssiSample>& reads, double beam_width, double noise_db) {
   if (reads.size() < 3) return 0.0;

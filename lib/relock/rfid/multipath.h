@@ -1,5 +1,6 @@
 #pragma once
 
+#include <Eigen/Core>
 #include <vector>
 
 namespace relock::rfid {
@@ -10,6 +11,10 @@ struct RssiSample {
   double rssi_db = 0.0;
   double distance_m = 1.0;   // antenna to tag
   double off_boresight = 0.0;  // rad, the tag's bearing from the antenna's boresight
+
+  /// A read of `rssi_db` by an antenna at `antenna` (map, z its height)
+  /// facing `boresight` (rad) of the tag at `tag`.
+  static RssiSample at(double rssi_db, const Eigen::Vector3d& antenna, double boresight, const Eigen::Vector3d& tag);
 };
 
 /// The multipath phase variance (rad^2) of one link along a stretch of

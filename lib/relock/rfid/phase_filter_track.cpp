@@ -49,9 +49,8 @@ double PhaseFilterTrack::link_multipath_variance(const core::RfidRead& r, int ta
   const Eigen::Vector2d here(w.x, w.y);
   if (!l.reads.empty()) l.travel += (here - l.last).norm();
   l.last = here;
-  const Eigen::Vector3d t = refs_.position(static_cast<std::size_t>(tag));
-  l.reads.push_back({l.travel, {r.rssi, Eigen::Vector3d(t.x() - w.x, t.y() - w.y, t.z() - m.z).norm(),
-                                core::wrap_to_pi(std::atan2(t.y() - w.y, t.x() - w.x) - w.yaw)}});
+  l.reads.push_back(
+      {l.travel, RssiSample::at(r.rssi, {w.x, w.y, m.z}, w.yaw, refs_.position(static_cast<std::size_t>(tag)))});
   while (!l.reads.empty() && l.reads.front().first < l.travel - window_.length_m) l.reads.pop_front();
   thread_local std::vector<RssiSample> rs;
   rs.clear();

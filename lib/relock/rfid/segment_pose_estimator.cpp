@@ -204,8 +204,7 @@ double SegmentPoseEstimator::multipath_variance(const std::vector<std::size_t>& 
   const Eigen::Vector3d tag = refs_.position(reads_[idx[begin]].reference);
   std::vector<RssiSample> rs;
   for (std::size_t j = begin; j < end; ++j)
-    rs.push_back({reads_[idx[j]].rssi, Eigen::Vector3d(pos[j].x() - tag.x(), pos[j].y() - tag.y(), m.z - tag.z()).norm(),
-                  core::wrap_to_pi(std::atan2(tag.y() - pos[j].y(), tag.x() - pos[j].x()) - boresight[j])});
+    rs.push_back(RssiSample::at(reads_[idx[j]].rssi, {pos[j].x(), pos[j].y(), m.z}, boresight[j], tag));
   return multipath_phase_variance(rs, m.beam_width, wo_.rssi_noise_db);
 }
 

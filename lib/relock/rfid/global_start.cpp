@@ -148,7 +148,7 @@ GlobalStartResult solve_global_start(const GlobalStartProblem& pb, const GlobalS
   std::vector<double> reach(pb.references.size(), std::numeric_limits<double>::infinity());
   for (const auto& r : pb.reads) {
     for (std::size_t k = 0; k < pb.references.size(); ++k)
-      if (pb.references[k] == r.tag) reach[k] = std::min(reach[k], 1.5 * o.read_range_m + r.antenna.norm() + o.grid_m);
+      if (pb.references[k] == r.tag) reach[k] = std::min(reach[k], o.farthest_read_m() + r.antenna.norm() + o.grid_m);
   }
   const auto plausible = [&](double x, double y) {
     for (std::size_t k : pb.read_references)

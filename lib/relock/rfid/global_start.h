@@ -21,6 +21,9 @@ struct GlobalStartOptions {
   double grid_m = 1.0;            // spacing of the start hypotheses
   unsigned headings = 0;          // per grid point; 0: 2 (opposite) with two or more antennas reading, 8 with one
   double read_range_m = 3.0;      // boresight read range of the detection model
+  // The farthest a tag that was read can be: the range is soft (the
+  // detection model's, a reader's gain), so half as far again.
+  double farthest_read_m() const { return 1.5 * read_range_m; }
   double range_softness_m = 0.15; // how sharply the read probability falls at that range
   double p_detect = 0.6;          // a tag in beam and range is read in a bin
   double p_false = 0.02;          // a tag the model calls out of reach is read anyway

@@ -152,12 +152,11 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
     if (window_.filter_rssi_multipath == "window") obs.variance += estimator.window_multipath_variance();
     if (window_.filter_rssi_multipath == "link") obs.variance += link_multipath_variance(r, tag, *m, antenna);
     // Out of reach: behind the antenna (a patch's back lobe is 15-25 dB
-    // down each way, its range a tenth of the front's) or beyond 1.5 times
-    // the detection model's range (the global start's own bound for a tag
-    // that was read).
+    // down each way, its range a tenth of the front's) or beyond the global
+    // start's own bound for a tag that was read (farthest_read_m).
     const Eigen::Vector2d to_tag(obs.tag_position.x() - antenna.x, obs.tag_position.y() - antenna.y);
     const bool out_of_reach = to_tag.dot(Eigen::Vector2d(std::cos(antenna.yaw), std::sin(antenna.yaw))) < 0 ||
-                              to_tag.norm() > 1.5 * global_.read_range_m;
+                              to_tag.norm() > global_.farthest_read_m();
     const bool taken = filter_.update(obs, true, kReadGateChi2);
     (taken ? used_ : gated_)++;
     verdicts_.push_back({r.t, obs.tag, out_of_reach || !taken});

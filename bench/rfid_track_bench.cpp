@@ -36,6 +36,11 @@
 // --trace prints every RFID estimate (time, outcome, error, reason). A
 // scenario with [path] kidnap adds each tracker's time to be back within
 // 0.3 m for good.
+// Every figure against the truth is scored as `relock run` scores it
+// (eval::trajectory_errors with [input] sensor_gap_s, 2 s unless --run
+// input.sensor_gap_s=V): a span longer than that without a tracker's pose
+// is neither scored nor a recovery, and each tracker's coverage (the share
+// of the run with a pose) is printed beside its errors.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -44,6 +49,7 @@
 #include <filesystem>
 #include <map>
 #include <numeric>
+#include <stdexcept>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -60,6 +66,8 @@
 #include "relock/io/rawlog_reader.h"
 #include "relock/io/tags_csv.h"
 #include "relock/io/tum.h"
+#include "relock/core/pose_measurement.h"
+#include "relock/pipeline/run_options.h"
 #include "relock/rfid/phase_model.h"
 #include "relock/rfid/reference_tags.h"
 #include "relock/rfid/tag_localization.h"
@@ -78,28 +86,13 @@ double mean(const std::vector<double>& v) {
   return v.empty() ? NAN : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
 }
 
-// Heading RMSE (deg) over the truth's poses once 1 m has been travelled:
-// without the path that the global start placed.
-double yaw_rmse_after_1m(const core::Trajectory& est, const core::Trajectory& truth) {
-  double s = 0, yaw2 = 0;
-  std::size_t n = 0;
-  const auto& p = truth.poses();
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    if (i > 0) s += std::hypot(p[i].pose.x - p[i - 1].pose.x, p[i].pose.y - p[i - 1].pose.y);
-    if (s < 1.0) continue;
-    if (const auto q = est.interpolate(p[i].t)) {
-      const double d = core::wrap_to_pi(q->yaw - p[i].pose.yaw);
-      yaw2 += d * d, ++n;
-    }
-  }
-  return n ? std::sqrt(yaw2 / n) * 180 / M_PI : NAN;
-}
-
-// The travel along the true path at each of its poses.
+// The travel along the true path until t; a lift (core::is_relocation) is
+// none, as eval::trajectory_errors counts the 1 m.
 double travel_at(const core::Trajectory& truth, double t) {
   double s = 0;
   const auto& p = truth.poses();
-  for (std::size_t i = 1; i < p.size() && p[i].t <= t; ++i) s += std::hypot(p[i].pose.x - p[i - 1].pose.x, p[i].pose.y - p[i - 1].pose.y);
+  for (std::size_t i = 1; i < p.size() && p[i].t <= t; ++i)
+    if (!core::is_relocation(p[i - 1], p[i])) s += std::hypot(p[i].pose.x - p[i - 1].pose.x, p[i].pose.y - p[i - 1].pose.y);
   return s;
 }
 
@@ -110,10 +103,11 @@ double time_at_travel(const core::Trajectory& truth, double s) {
   return NAN;
 }
 
-// A track's position error at time t (NAN where either has no pose).
-double error_at(const core::Trajectory& track, const core::Trajectory& truth, double t) {
+// A track's position error at time t (NAN where either has no pose, or the
+// track is inside a span of more than gap_s without one).
+double error_at(const core::Trajectory& track, const core::Trajectory& truth, double t, double gap_s) {
   if (!std::isfinite(t)) return NAN;
-  const auto e = track.interpolate(t);
+  const auto e = track.interpolate(t, gap_s);
   const auto g = truth.interpolate(t);
   return e && g ? std::hypot(e->x - g->x, e->y - g->y) : NAN;
 }
@@ -126,10 +120,10 @@ double error_at(const core::Trajectory& track, const core::Trajectory& truth, do
 struct ErrorStats {
   std::vector<double> along, cross, yaw;
   void add(const core::Pose2D& est, const core::Pose2D& truth) {
-    const double dx = est.x - truth.x, dy = est.y - truth.y, c = std::cos(truth.yaw), s = std::sin(truth.yaw);
-    along.push_back(c * dx + s * dy);
-    cross.push_back(-s * dx + c * dy);
-    yaw.push_back(core::wrap_to_pi(est.yaw - truth.yaw) * 180 / M_PI);
+    const core::Pose2D r = core::relative(est, truth);
+    along.push_back(r.x);
+    cross.push_back(r.y);
+    yaw.push_back(r.yaw * 180 / M_PI);
   }
   static std::pair<double, double> mean_std(const std::vector<double>& v) {
     if (v.empty()) return {NAN, NAN};
@@ -157,10 +151,9 @@ struct NeesStats {
     const double v = e.dot(P.ldlt().solve(e));
     all.push_back(v);
     (turning_in_place ? in_place : moving).push_back(v);
-    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // world -> robot frame
-    R.topLeftCorner<2, 2>() << std::cos(truth.yaw), std::sin(truth.yaw), -std::sin(truth.yaw), std::cos(truth.yaw);
-    const Eigen::Vector3d er = R * e;
-    const Eigen::Matrix3d Pr = R * P * R.transpose();
+    const core::Pose2D r = core::relative(est, truth);  // the error in the robot's frame
+    const Eigen::Vector3d er(r.x, r.y, r.yaw);
+    const Eigen::Matrix3d Pr = core::rotate_covariance(P, -truth.yaw);
     along += er(0) * er(0) / Pr(0, 0), cross += er(1) * er(1) / Pr(1, 1), yaw += er(2) * er(2) / Pr(2, 2), ++n;
   }
   void merge(const NeesStats& o) {
@@ -190,7 +183,7 @@ struct StructureFunction {
   double sum[kLags] = {}, count[kLags] = {};
   double var = 0, nvar = 0;
   void add(const std::vector<core::RfidRead>& reads, const core::Trajectory& at, const core::TagMap& tags,
-           const core::AntennaMounts& mounts) {
+           const core::AntennaMounts& mounts, double gap_s) {
     const rfid::ReferenceTags refs(tags);
     struct Read {
       Eigen::Vector2d antenna;
@@ -200,7 +193,7 @@ struct StructureFunction {
     for (const auto& r : reads) {
       const int tag = refs.index(r.epc);
       const auto* m = core::find_antenna(mounts, r.antenna);
-      const auto p = at.interpolate(r.t);
+      const auto p = at.interpolate(r.t, gap_s);
       if (tag < 0 || !m || !p) continue;
       const core::Pose2D a = core::compose(*p, {m->x, m->y, m->yaw});
       const Eigen::Vector3d d = Eigen::Vector3d(a.x, a.y, m->z) - refs.position(static_cast<std::size_t>(tag));
@@ -278,33 +271,39 @@ int run(int argc, char** argv) {
   tracking::FusionOptions fusion;
   tracking::FilterOptions filter;
   rfid::IsarOptions isar_options;
+  pipeline::InputOptions input;  // only sensor_gap_s: the span without a pose that relock run does not score
   {
     const std::string ini = (fs::temp_directory_path() / ("relock_rfid_bench_run_" + std::to_string(::getpid()) + ".ini")).string();
     std::FILE* f = std::fopen(ini.c_str(), "w");
     std::fclose(f);
     std::vector<core::IniSection> sec{core::IniSection("segment"), core::IniSection("window"), core::IniSection("global_start"),
                                       core::IniSection("fusion"), core::IniSection("isar"),
-                                      core::IniSection("filter")};
+                                      core::IniSection("filter"), core::IniSection("input")};
     o.segment.bind(sec[0]);
     o.window.bind(sec[1]);
     o.global.bind(sec[2]);
     fusion.bind(sec[3]);
     isar_options.bind(sec[4]);
     filter.bind(sec[5]);
+    input.bind(sec[6]);
     core::load_ini_file(ini, runs, sec);
     fs::remove(ini);
     isar_options.validate("--run");
     filter.validate("--run");
     fusion.validate("--run");
+    if (!(input.sensor_gap_s > 0)) throw std::runtime_error("--run: [input] sensor_gap_s must be positive");
   }
+  const double gap_s = input.sensor_gap_s;
   std::printf("scenario %s, %u seeds, %s start\n", scenario_path.c_str(), seeds, known_start ? "known" : "global");
-  std::printf("%5s %9s %9s %9s %9s %9s %8s %8s %9s %7s %7s\n", "seed", "odo_m", "rfid_m", "rfid_yaw", "err_at_1m", "fix_at_m",
-              "accept", "reject", "seg_ms", "glob_s", "x_rt");
+  std::printf("scored as relock run does: no span of more than %.2f s without a pose ([input] sensor_gap_s)\n", gap_s);
+  std::printf("%5s %9s %9s %9s %9s %9s %8s %8s %9s %7s %7s %8s\n", "seed", "odo_m", "rfid_m", "rfid_yaw", "err_at_1m", "fix_at_m",
+              "accept", "reject", "seg_ms", "glob_s", "x_rt", "rfid_cov");
   std::vector<double> bound_yaw, bound_xy;  // --bound: RMS std after 1 m, deg and m
   NeesStats nees_all;                       // --nees: over every seed
   std::vector<double> nees_seed;
   StructureFunction sf_all;
   std::vector<double> odo_err, rfid_err, rfid_yaw, rfid_yaw1, fix_err, seg_ms, glob_s, rt, lidar_err, fused_err;
+  std::vector<double> rfid_cov, lidar_cov, fused_cov, isar_cov;  // share of each run with a pose
   unsigned lidar_right_2m = 0, fused_right_2m = 0;
   std::vector<double> isar_err, isar_ate, isar_yaw, isar_rt, tags_isar, tags_truth, tags_odo, isar_lr, isar_hr;
   // ATE RMSE over the whole run, and the time to be back within 0.3 m after each kidnap ([path] kidnap).
@@ -349,7 +348,7 @@ int run(int argc, char** argv) {
     rfid.finish();
     if (isar) {
       isar->finish();
-      const auto ei = eval::trajectory_errors(isar->trajectory(), truth);
+      const auto ei = eval::trajectory_errors(isar->trajectory(), truth, gap_s);
       // Target tags from a trajectory: the mean error of the located ones.
       const auto tag_error = [&](const core::Trajectory& tr) {
         std::vector<double> err;
@@ -376,7 +375,7 @@ int run(int argc, char** argv) {
           for (const auto& rd : reads) {
             if (rd.epc != res.tag.epc) continue;
             const auto* m = core::find_antenna(mounts, rd.antenna);
-            const auto pe = isar->trajectory().interpolate(rd.t);
+            const auto pe = isar->trajectory().interpolate(rd.t, gap_s);
             const auto pt = truth.interpolate(rd.t);
             if (!m || !pe || !pt) continue;
             const auto at = [&](const core::Pose2D& q) {
@@ -427,11 +426,13 @@ int run(int argc, char** argv) {
       const auto& ch = isar->isar().candidates()[isar->isar().chosen()];
       const double xrt = out.duration_s / std::max(isar->report().seconds, 1e-9);
       std::printf("        isar: mean %.4f after 1 m %.4f yaw %.2f deg, %zu of %zu steps matched, loop chose +-%.3f m +-%.1f deg "
-                  "(SAR reference error %.4f m); targets (%zu) from isar %.4f truth %.4f odometry %.4f (%zu, %zu); %.0fx real time\n",
+                  "(SAR reference error %.4f m); targets (%zu) from isar %.4f truth %.4f odometry %.4f (%zu, %zu); %.0fx real time; "
+                  "coverage %.3f\n",
                   ei ? ei->ate_mean : NAN, ei && ei->ate_mean_after_1m ? *ei->ate_mean_after_1m : NAN,
                   ei ? ei->yaw_rmse_deg : NAN, ch.steps.matched, ch.steps.steps, ch.length_range,
-                  ch.heading_range * 180 / M_PI, ch.sar_error_m, ni, ti, tt, to, nt, no, xrt);
+                  ch.heading_range * 180 / M_PI, ch.sar_error_m, ni, ti, tt, to, nt, no, xrt, ei ? ei->coverage : 0.0);
       if (ei) isar_ate.push_back(ei->ate_mean), isar_yaw.push_back(ei->yaw_rmse_deg);
+      isar_cov.push_back(ei ? ei->coverage : 0.0);
       if (ei && ei->ate_mean_after_1m) isar_err.push_back(*ei->ate_mean_after_1m);
       if (std::isfinite(ti)) tags_isar.push_back(ti);
       if (std::isfinite(tt)) tags_truth.push_back(tt);
@@ -440,13 +441,17 @@ int run(int argc, char** argv) {
       isar_lr.push_back(ch.length_range);
       isar_hr.push_back(ch.heading_range * 180 / M_PI);
     }
-    const auto eo = eval::trajectory_errors(odo.trajectory(), truth);
-    const auto er = eval::trajectory_errors(rfid.trajectory(), truth);
+    const auto eo = eval::trajectory_errors(odo.trajectory(), truth, gap_s);
+    const auto er = eval::trajectory_errors(rfid.trajectory(), truth, gap_s);
     if (lidar) {
-      const auto el = eval::trajectory_errors(lidar->trajectory(), truth), ef = eval::trajectory_errors(fused->trajectory(), truth);
+      const auto el = eval::trajectory_errors(lidar->trajectory(), truth, gap_s);
+      const auto ef = eval::trajectory_errors(fused->trajectory(), truth, gap_s);
       const double l = el && el->ate_mean_after_1m ? *el->ate_mean_after_1m : NAN, f = ef && ef->ate_mean_after_1m ? *ef->ate_mean_after_1m : NAN;
-      std::printf("        lidar %.4f fused %.4f (fused / better of lidar and rfid: %.2f)\n", l, f,
-                  f / std::min(l, er && er->ate_mean_after_1m ? *er->ate_mean_after_1m : INFINITY));
+      lidar_cov.push_back(el ? el->coverage : 0.0);
+      fused_cov.push_back(ef ? ef->coverage : 0.0);
+      std::printf("        lidar %.4f fused %.4f (fused / better of lidar and rfid: %.2f); coverage lidar %.3f fused %.3f\n", l, f,
+                  f / std::min(l, er && er->ate_mean_after_1m ? *er->ate_mean_after_1m : INFINITY), lidar_cov.back(),
+                  fused_cov.back());
       lidar_err.push_back(l);
       fused_err.push_back(f);
       lidar_rmse.push_back(rmse(el));
@@ -454,7 +459,7 @@ int run(int argc, char** argv) {
       std::printf("        ATE RMSE: odometry %.4f lidar %.4f rfid %.4f fused %.4f\n", rmse(eo), rmse(el), rmse(er), rmse(ef));
       // Issue 9's test of an unknown start: right (< 0.3 m) once 2 m have been travelled.
       const double t2 = time_at_travel(truth, 2.0);
-      const double l2 = error_at(lidar->trajectory(), truth, t2), f2 = error_at(fused->trajectory(), truth, t2);
+      const double l2 = error_at(lidar->trajectory(), truth, t2, gap_s), f2 = error_at(fused->trajectory(), truth, t2, gap_s);
       std::printf("        error at 2 m of travel: lidar %.3f fused %.3f\n", l2, f2);
       lidar_right_2m += l2 < 0.3, fused_right_2m += f2 < 0.3;
     }
@@ -476,7 +481,7 @@ int run(int argc, char** argv) {
       bound_xy.push_back(n ? std::sqrt(sxy / n) : NAN);
       std::printf("        causal bound after 1 m (phase std %.3f rad, white): yaw %.2f deg, position %.2f cm (RMS std); "
                   "rfid track: yaw RMSE %.2f deg\n", bo.phase_std, bound_yaw.back(), 100 * bound_xy.back(),
-                  yaw_rmse_after_1m(rfid.trajectory(), truth));
+                  er && er->yaw_rmse_after_1m_deg ? *er->yaw_rmse_after_1m_deg : NAN);
     }
     if (nees) {
       NeesStats n;
@@ -496,10 +501,10 @@ int run(int argc, char** argv) {
       n.print("nees");
       nees_all.merge(n);
       StructureFunction sf, sf_track;
-      sf.add(reads, truth, tags, mounts);
+      sf.add(reads, truth, tags, mounts, gap_s);
       sf.print("truth");
       sf_all.merge(sf);
-      sf_track.add(reads, rfid.causal_trajectory(), tags, mounts);
+      sf_track.add(reads, rfid.causal_trajectory(), tags, mounts, gap_s);
       sf_track.print("track");
     }
     if (trace)  // each RFID estimate: time, outcome, error against the truth
@@ -555,12 +560,12 @@ int run(int argc, char** argv) {
     for (std::size_t k = 0; k < kidnaps.size(); ++k) {
       const double tk = truth.start_time() + kidnaps[k][0];
       const double tend = k + 1 < kidnaps.size() ? truth.start_time() + kidnaps[k + 1][0] : truth.end_time();
-      const double b_rfid = eval::time_to_recover(rfid.trajectory(), truth, tk, tend, 0.3);
+      const double b_rfid = eval::time_to_recover(rfid.trajectory(), truth, tk, tend, 0.3, gap_s);
       rfid_back.push_back(b_rfid);
       std::printf("        kidnap at %.1f s: back within 0.3 m after rfid %.2f s", kidnaps[k][0], b_rfid);
       if (lidar) {
-        lidar_back.push_back(eval::time_to_recover(lidar->trajectory(), truth, tk, tend, 0.3));
-        fused_back.push_back(eval::time_to_recover(fused->trajectory(), truth, tk, tend, 0.3));
+        lidar_back.push_back(eval::time_to_recover(lidar->trajectory(), truth, tk, tend, 0.3, gap_s));
+        fused_back.push_back(eval::time_to_recover(fused->trajectory(), truth, tk, tend, 0.3, gap_s));
         std::printf(" lidar %.2f s fused %.2f s", lidar_back.back(), fused_back.back());
       }
       std::printf("\n");
@@ -580,7 +585,7 @@ int run(int argc, char** argv) {
         break;
       }
     if (std::isfinite(fat) && !rfid.trajectory().empty()) {
-      fe = error_at(rfid.trajectory(), truth, time_at_travel(truth, 1.0));
+      fe = error_at(rfid.trajectory(), truth, time_at_travel(truth, 1.0), gap_s);
       if (std::isfinite(fe)) {
         ++fixes;
         if (fe < 0.3) ++fixes_ok; else ++wrong;
@@ -595,8 +600,9 @@ int run(int argc, char** argv) {
     const double real_time = out.duration_s / std::max(rfid.report().seconds, 1e-9);
     const double em = er && er->ate_mean_after_1m ? *er->ate_mean_after_1m : NAN;
     const double om = eo && eo->ate_mean_after_1m ? *eo->ate_mean_after_1m : NAN;
-    std::printf("%5u %9.4f %9.4f %9.3f %9.4f %9.3f %8zu %8zu %9.3f %7.3f %7.0f\n", seed, om, em, er ? er->yaw_rmse_deg : NAN, fe, fat,
-                rfid.counts().accepted, rej, seg, gs, real_time);
+    rfid_cov.push_back(er ? er->coverage : 0.0);
+    std::printf("%5u %9.4f %9.4f %9.3f %9.4f %9.3f %8zu %8zu %9.3f %7.3f %7.0f %8.3f\n", seed, om, em, er ? er->yaw_rmse_deg : NAN,
+                fe, fat, rfid.counts().accepted, rej, seg, gs, real_time, rfid_cov.back());
     for (const auto& [k, v] : rfid.counts().rejected) std::printf("        rejected %zu: %s\n", v, k.c_str());
     if (o.window.phase_variance != "fixed")
       std::printf("        phase variance factor at the end %.2f (phase std %.3f rad)\n", rfid.counts().phase_variance_factor,
@@ -609,14 +615,14 @@ int run(int argc, char** argv) {
     if (std::isfinite(om)) odo_err.push_back(om);
     if (std::isfinite(em)) rfid_err.push_back(em);
     if (er) rfid_yaw.push_back(er->yaw_rmse_deg);
-    rfid_yaw1.push_back(yaw_rmse_after_1m(rfid.trajectory(), truth));
+    rfid_yaw1.push_back(er && er->yaw_rmse_after_1m_deg ? *er->yaw_rmse_after_1m_deg : NAN);
     if (std::isfinite(fe)) fix_err.push_back(fe);
     if (std::isfinite(seg)) seg_ms.push_back(seg);
     glob_s.push_back(gs);
     rt.push_back(real_time);
   }
-  std::printf("mean  %9.4f %9.4f %9.3f %9.4f %9s %8s %8s %9.3f %7.3f %7.0f\n", mean(odo_err), mean(rfid_err), mean(rfid_yaw),
-              mean(fix_err), "", "", "", mean(seg_ms), mean(glob_s), mean(rt));
+  std::printf("mean  %9.4f %9.4f %9.3f %9.4f %9s %8s %8s %9.3f %7.3f %7.0f %8.3f\n", mean(odo_err), mean(rfid_err), mean(rfid_yaw),
+              mean(fix_err), "", "", "", mean(seg_ms), mean(glob_s), mean(rt), mean(rfid_cov));
   std::printf("error < 0.3 m after 1 m of travel: %zu of %u seeds (%zu wrong, %u without a fix by then)\n", fixes_ok, seeds, wrong,
               seeds - static_cast<unsigned>(fixes));
   fs::remove_all(dir);
@@ -634,14 +640,16 @@ int run(int argc, char** argv) {
   }
   if (with_isar)
     std::printf("isar: mean %.4f m, after 1 m %.4f m, yaw %.2f deg; targets from isar %.4f m, truth %.4f m, odometry %.4f m "
-                "(%zu, %zu, %zu seeds); loop's choice: +-%.4f m, +-%.2f deg on average; %.0fx real time\n",
+                "(%zu, %zu, %zu seeds); loop's choice: +-%.4f m, +-%.2f deg on average; %.0fx real time; coverage %.3f\n",
                 mean(isar_ate), mean(isar_err), mean(isar_yaw), mean(tags_isar), mean(tags_truth), mean(tags_odo),
-                tags_isar.size(), tags_truth.size(), tags_odo.size(), mean(isar_lr), mean(isar_hr), mean(isar_rt));
+                tags_isar.size(), tags_truth.size(), tags_odo.size(), mean(isar_lr), mean(isar_hr), mean(isar_rt),
+                mean(isar_cov));
   if (with_lidar) {
     std::printf("mean after 1 m: lidar %.4f  rfid %.4f  fused %.4f   fused / lidar %.2f, fused / rfid %.2f\n", mean(lidar_err),
                 mean(rfid_err), mean(fused_err), mean(fused_err) / mean(lidar_err), mean(fused_err) / mean(rfid_err));
     std::printf("mean ATE RMSE: odometry %.4f  lidar %.4f  rfid %.4f  fused %.4f\n", mean(odo_rmse), mean(lidar_rmse),
                 mean(rfid_rmse), mean(fused_rmse));
+    std::printf("mean coverage: lidar %.3f  rfid %.3f  fused %.3f\n", mean(lidar_cov), mean(rfid_cov), mean(fused_cov));
     std::printf("error < 0.3 m at 2 m of travel: lidar %u of %u seeds, fused %u of %u\n", lidar_right_2m, seeds,
                 fused_right_2m, seeds);
   }

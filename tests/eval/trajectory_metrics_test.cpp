@@ -98,5 +98,37 @@ TEST(TrajectoryMetrics, TimeToRecoverIsWhenTheErrorStaysBelowTheLimit) {
   EXPECT_NEAR(time_to_recover(early, truth, 10.0, 20.0, 0.3), 0.0, 1e-9);
 }
 
+// A tracker 1 m off from 8 s, lost (no pose) from 10 s to 14 s, right from
+// 14 s on. The straight line joining 10 s to 14 s comes within 0.32 m at
+// 12.72 s: joined, the recovery is 4.8 s after 8 s (the first truth pose
+// past 12.72 s); with max_gap_s = 2 the lost span is no recovery, 6 s.
+TEST(TrajectoryMetrics, ALostSpanIsNoRecovery) {
+  core::Trajectory truth, est;
+  for (int k = 0; k <= 300; ++k) {
+    const double t = 0.1 * k;
+    truth.push_back({t, {t, 0.0, 0.0}});
+    if (k < 80) est.push_back({t, {t, 0.0, 0.0}});
+    else if (k <= 100) est.push_back({t, {t, 1.0, 0.0}});
+    else if (k >= 140) est.push_back({t, {t, 0.0, 0.0}});
+  }
+  EXPECT_NEAR(time_to_recover(est, truth, 8.0, 30.0, 0.32), 4.8, 1e-9);
+  EXPECT_NEAR(time_to_recover(est, truth, 8.0, 30.0, 0.32, 2.0), 6.0, 1e-9);
+}
+
+// The heading after 1 m leaves out the start's: 0.1 rad off over the first
+// metre (2 s at 0.5 m/s), 0.01 rad after.
+TEST(TrajectoryMetrics, HeadingAfterTheFirstMetre) {
+  core::Trajectory truth, est;
+  for (int k = 0; k <= 100; ++k) {
+    const double t = 0.1 * k;
+    truth.push_back({t, {0.5 * t, 0.0, 0.0}});
+    est.push_back({t, {0.5 * t, 0.0, k < 20 ? 0.1 : 0.01}});
+  }
+  const auto e = trajectory_errors(est, truth);
+  ASSERT_TRUE(e && e->yaw_rmse_after_1m_deg);
+  EXPECT_NEAR(*e->yaw_rmse_after_1m_deg, 0.01 * 180 / M_PI, 1e-9);
+  EXPECT_NEAR(e->yaw_rmse_deg, std::sqrt((20 * 0.01 + 81 * 1e-4) / 101) * 180 / M_PI, 1e-9);
+}
+
 }  // namespace
 }  // namespace relock::eval

@@ -40,7 +40,7 @@ std::optional<TrajectoryErrors> trajectory_errors(const core::Trajectory& est, c
                                                   double max_gap_s) {
   if (est.empty() || truth.size() < 2) return std::nullopt;
   std::vector<double> e, e_after;
-  double yaw2 = 0, travelled = 0, covered = 0, final_error = 0;
+  double yaw2 = 0, yaw2_after = 0, travelled = 0, covered = 0, final_error = 0;
   const core::TimedPose2D* prev = nullptr;
   bool prev_covered = false;
   for (const auto& g : truth.poses()) {
@@ -49,9 +49,9 @@ std::optional<TrajectoryErrors> trajectory_errors(const core::Trajectory& est, c
     if (p) {
       const double d = std::hypot(p->x - g.pose.x, p->y - g.pose.y);
       e.push_back(d);
-      if (travelled >= 1.0) e_after.push_back(d);
       const double dy = core::wrap_to_pi(p->yaw - g.pose.yaw);
       yaw2 += dy * dy;
+      if (travelled >= 1.0) e_after.push_back(d), yaw2_after += dy * dy;
       final_error = d;
       if (prev && prev_covered) covered += g.t - prev->t;
     }
@@ -74,17 +74,18 @@ std::optional<TrajectoryErrors> trajectory_errors(const core::Trajectory& est, c
     double s = 0;
     for (double d : e_after) s += d;
     out.ate_mean_after_1m = s / e_after.size();
+    out.yaw_rmse_after_1m_deg = std::sqrt(yaw2_after / e_after.size()) * 180.0 / M_PI;
   }
   out.coverage = covered / (truth.end_time() - truth.start_time());
   return out;
 }
 
 double time_to_recover(const core::Trajectory& estimate, const core::Trajectory& truth, double t_event, double t_end,
-                       double limit) {
+                       double limit, double max_gap_s) {
   double since = NAN;  // the ground-truth time from which the error has stayed below the limit
   for (const auto& p : truth.poses()) {
     if (p.t < t_event || p.t > t_end) continue;
-    const auto e = estimate.interpolate(p.t);
+    const auto e = estimate.interpolate(p.t, max_gap_s);
     if (!(e && std::hypot(e->x - p.pose.x, e->y - p.pose.y) < limit)) since = NAN;
     else if (std::isnan(since)) since = p.t;
   }

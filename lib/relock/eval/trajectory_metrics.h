@@ -19,6 +19,7 @@ struct TrajectoryErrors {
   std::optional<double> ate_mean_after_1m;  // once the robot has travelled 1 m (as error_along_path counts it)
   double final_error = 0;
   double yaw_rmse_deg = 0;
+  std::optional<double> yaw_rmse_after_1m_deg;  // over the same poses as ate_mean_after_1m
   double coverage = 0;  // share of the ground truth's duration with an estimate
   std::size_t samples = 0;
 };
@@ -35,9 +36,11 @@ std::vector<std::pair<double, double>> error_along_path(const core::Trajectory& 
 
 /// Seconds from `t_event` until the estimate's position error stays below
 /// `limit` at every ground-truth pose up to `t_end` (a kidnap's recovery);
-/// +infinity when it never does, or the estimate ends early.
+/// +infinity when it never does, or the estimate ends early. A pose inside a
+/// span the estimate does not cover (`max_gap_s`, as trajectory_errors) is
+/// not below the limit: the line across a lost span is no recovery.
 double time_to_recover(const core::Trajectory& estimate, const core::Trajectory& truth, double t_event, double t_end,
-                       double limit);
+                       double limit, double max_gap_s = INFINITY);
 
 /// nullopt when the estimate covers no ground-truth time.
 std::optional<TrajectoryErrors> trajectory_errors(const core::Trajectory& estimate, const core::Trajectory& truth,

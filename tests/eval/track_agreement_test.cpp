@@ -37,6 +37,36 @@ TEST(TrackAgreement, AShiftedTrackHasItsShiftAsAConstantOffset) {
   EXPECT_LE(a->spread, 0.02 + 1e-9);  // the wobble, peak to peak, at most
   EXPECT_TRUE(a->disagrees);
   EXPECT_TRUE(a->constant_offset);
+  EXPECT_EQ(a->shape, AgreementShape::kFrame);
+  EXPECT_TRUE(std::isnan(a->onset_t));  // off from the first pose
+  EXPECT_NEAR(a->explained, 1.0, 1e-12);
+}
+
+// A track that agrees (1 cm wobble) for the first 20 reference poses, then
+// slips 0.6 m along the path and is never corrected: not a map in another
+// frame (the start agrees), a step at the 21st pose's time with the slip
+// as its offset.
+TEST(TrackAgreement, ASlipAfterTheStartIsAStepNotAFrame) {
+  const auto ref = reference_path(50);
+  core::Trajectory slipped;
+  int sign = 1;
+  for (std::size_t i = 0; i < ref.size(); ++i, sign = -sign) {
+    const auto& p = ref.poses()[i];
+    slipped.push_back({p.t, {p.pose.x + (i >= 20 ? 0.6 : 0.0), p.pose.y + 0.01 * sign, p.pose.yaw}});
+  }
+  const auto a = compare_with_references(slipped, ref, 0.25);
+  ASSERT_TRUE(a);
+  EXPECT_TRUE(a->disagrees);  // 30 of 50 poses 0.6 m off
+  EXPECT_FALSE(a->constant_offset);
+  EXPECT_EQ(a->shape, AgreementShape::kStep);
+  EXPECT_NEAR(a->onset_t, ref.poses()[20].t, 1e-12);
+  EXPECT_NEAR(a->explained, 1.0, 1e-12);
+  EXPECT_NEAR(a->late_offset_x, 0.6, 1e-9);
+  EXPECT_NEAR(a->late_offset_y, 0.0, 0.01 + 1e-9);
+  EXPECT_LE(a->late_spread, 0.02 + 1e-9);
+  // The whole path's median offset mixes both parts; the spread about it
+  // is the agreeing part's 0.6 m on 40 % of the poses.
+  EXPECT_NEAR(a->offset_x, 0.6, 1e-9);
 }
 
 TEST(TrackAgreement, AgreementWithinTheThresholdAndAWanderingTrack) {
@@ -50,7 +80,63 @@ TEST(TrackAgreement, AgreementWithinTheThresholdAndAWanderingTrack) {
   ASSERT_TRUE(lost);
   EXPECT_TRUE(lost->disagrees);
   EXPECT_FALSE(lost->constant_offset);
+  EXPECT_EQ(lost->shape, AgreementShape::kWandering);
   EXPECT_NEAR(lost->median_distance, 0.4, 1e-9);
+  EXPECT_EQ(close->shape, AgreementShape::kAgrees);
+}
+
+// The path displaced by 0.6 m sin(0.7 i) across it at pose i: a wandering
+// difference (median 0.42 m, none shared by the path).
+core::Trajectory wandering(const core::Trajectory& ref, double amplitude) {
+  core::Trajectory t;
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    const auto& p = ref.poses()[i];
+    t.push_back({p.t, {p.pose.x, p.pose.y + amplitude * std::sin(0.7 * i), p.pose.yaw}});
+  }
+  return t;
+}
+
+// Who is the odd one out. Lidar slipped, fused on the references: the lidar
+// is told as the step, the fused as agreeing. RFID poses wandering off the
+// true path, lidar and fused on it (1 cm apart): the references are
+// astray, for both. Lidar and fused wandering off the references on either
+// side: they disagree with each other too, so nothing says the references
+// are wrong.
+TEST(TrackAgreement, TheTrackThatDisagreesWithTheOthers) {
+  const auto path = reference_path(50);
+  const auto slip = moved(path, 0.6, 0.0);
+  core::Trajectory lidar_slipped;
+  for (std::size_t i = 0; i < path.size(); ++i) lidar_slipped.push_back(i < 20 ? path.poses()[i] : slip.poses()[i]);
+  const auto fused_on = moved(path, 0.01, 0.0);
+  const auto one = diagnose_agreement({{"lidar", &lidar_slipped}, {"fused", &fused_on}}, path, 0.25);
+  ASSERT_EQ(one.size(), 2u);
+  ASSERT_TRUE(one[0].second && one[1].second);
+  EXPECT_EQ(one[0].first, "lidar");
+  EXPECT_EQ(one[0].second->shape, AgreementShape::kStep);
+  EXPECT_FALSE(one[0].second->references_astray);
+  EXPECT_FALSE(one[1].second->disagrees);
+
+  const auto astray_refs = wandering(path, 0.6);
+  const auto lidar_on = moved(path, 0.0, 0.0);
+  const auto both = diagnose_agreement({{"lidar", &lidar_on}, {"fused", &fused_on}}, astray_refs, 0.25);
+  for (const auto& [name, a] : both) {
+    ASSERT_TRUE(a) << name;
+    EXPECT_TRUE(a->disagrees) << name;
+    EXPECT_EQ(a->shape, AgreementShape::kWandering) << name;
+    EXPECT_TRUE(a->references_astray) << name;
+  }
+  // One map-based track alone cannot outvote the references.
+  const auto alone = diagnose_agreement({{"lidar", &lidar_on}}, astray_refs, 0.25);
+  ASSERT_TRUE(alone[0].second);
+  EXPECT_FALSE(alone[0].second->references_astray);
+
+  const auto up = wandering(path, 0.6), down = wandering(path, -0.6);
+  const auto apart = diagnose_agreement({{"lidar", &up}, {"fused", &down}}, path, 0.25);
+  for (const auto& [name, a] : apart) {
+    ASSERT_TRUE(a) << name;
+    EXPECT_EQ(a->shape, AgreementShape::kWandering) << name;
+    EXPECT_FALSE(a->references_astray) << name;
+  }
 }
 
 TEST(TrackAgreement, TooFewCoveredReferencePosesGiveNoVerdict) {

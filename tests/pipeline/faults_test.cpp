@@ -220,6 +220,8 @@ TEST(Faults, AMapShiftedByHalfAMetre) {
     ASSERT_TRUE(a.is_object()) << t << shifted["agreement"].dump(1);
     EXPECT_TRUE(a["disagrees"].get<bool>()) << t;
     EXPECT_TRUE(a["constant_offset"].get<bool>()) << t;
+    EXPECT_EQ(a["shape"], "frame") << t;  // off from the first pose: not a slip, not a lost track
+    EXPECT_FALSE(a["references_astray"].get<bool>()) << t;
     EXPECT_NEAR(a["offset_m"][0].get<double>(), 0.5, 0.05) << t;
     EXPECT_NEAR(a["offset_m"][1].get<double>(), 0.0, 0.05) << t;
     EXPECT_GE(a["n_rfid_poses"].get<int>(), 20) << t;

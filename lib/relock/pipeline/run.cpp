@@ -905,17 +905,22 @@ std::optional<double> per_segment_fit_ms(const Trackers& trackers) {
 
 // The map-based tracks against the poses the reference tags alone fix (the
 // RFID tracker's accepted segments): no ground truth needed, so a map in
-// another frame than the tag survey is told on real recordings too.
-Json agreement_json(const Trackers& trackers, double disagree_m, const std::function<void(const std::string&)>& warn) {
+// another frame than the tag survey, a track that slipped once, a lost
+// track and an RFID tracker astray are told apart on real recordings too.
+Json agreement_json(const Trackers& trackers, double disagree_m, double first_t,
+                    const std::function<void(const std::string&)>& warn) {
   if (!trackers.rfid) return nullptr;
   Json out = Json::object();
   core::Trajectory reference;
   for (const auto& e : trackers.rfid->estimates())
     if (e.accepted && (reference.empty() || e.t > reference.end_time())) reference.push_back({e.t, e.pose});
-  for (const char* name : {"lidar", "fused"}) {
-    const tracking::Tracker* tr = trackers.find(name);
-    if (!tr) continue;
-    const auto a = eval::compare_with_references(tr->trajectory(), reference, disagree_m);
+  std::vector<std::pair<std::string, const core::Trajectory*>> tracks;
+  for (const char* name : {"lidar", "fused"})
+    if (const tracking::Tracker* tr = trackers.find(name)) tracks.emplace_back(name, &tr->trajectory());
+  const auto verdicts = eval::diagnose_agreement(tracks, reference, disagree_m);
+  const double t0 = std::isfinite(first_t) ? first_t : reference.empty() ? 0.0 : reference.start_time();
+  std::vector<std::string> astray;
+  for (const auto& [name, a] : verdicts) {
     if (!a) {
       out[name] = nullptr;
       continue;
@@ -928,18 +933,47 @@ Json agreement_json(const Trackers& trackers, double disagree_m, const std::func
     j["spread_m"] = a->spread;
     j["disagrees"] = a->disagrees;
     j["constant_offset"] = a->constant_offset;
+    j["shape"] = eval::to_string(a->shape);
+    j["onset_s"] = number(std::isfinite(a->onset_t) ? std::optional<double>(a->onset_t - t0) : std::nullopt);
+    j["late_offset_m"] = {a->late_offset_x, a->late_offset_y};
+    j["late_spread_m"] = a->late_spread;
+    j["explained"] = a->explained;
+    j["references_astray"] = a->references_astray;
     out[name] = j;
-    if (a->disagrees) {
-      std::ostringstream w;
-      w << std::fixed << std::setprecision(2) << name << " track and the RFID segment poses disagree: median offset ("
-        << a->offset_x << ", " << a->offset_y << ") m, " << std::setprecision(1) << a->yaw_offset * 180.0 / M_PI
-        << " deg, " << std::setprecision(2)
-        << (a->constant_offset ? "the same along the path (spread " : "changing along the path (spread ") << a->spread
-        << " m): "
-        << (a->constant_offset ? "a map in another frame than the tag survey, or a track held on a look-alike place?"
-                               : "is the track lost?");
-      warn(w.str());
+    if (!a->disagrees) continue;
+    if (a->references_astray) {
+      astray.push_back(name);
+      continue;
     }
+    std::ostringstream w;
+    w << std::fixed << std::setprecision(2) << name << " track and the RFID segment poses disagree: ";
+    switch (a->shape) {
+      case eval::AgreementShape::kFrame:
+        w << "offset (" << a->offset_x << ", " << a->offset_y << ") m, " << std::setprecision(1)
+          << a->yaw_offset * 180.0 / M_PI << " deg from the first pose on, the same along the path (spread "
+          << std::setprecision(2) << a->spread
+          << " m): a map in another frame than the tag survey, or a track held on a look-alike place from the start?";
+        break;
+      case eval::AgreementShape::kStep:
+        w << "agreeing until " << std::setprecision(1) << a->onset_t - t0 << " s after the start, then off by ("
+          << std::setprecision(2) << a->late_offset_x << ", " << a->late_offset_y << ") m, the same from there on (spread "
+          << a->late_spread << " m): they parted once and stayed apart (a slip or a lift the track did not follow, or a look-alike place?)";
+        break;
+      default:
+        w << "median offset (" << a->offset_x << ", " << a->offset_y << ") m, " << std::setprecision(1)
+          << a->yaw_offset * 180.0 / M_PI << " deg, changing along the path (spread " << std::setprecision(2)
+          << a->spread << " m";
+        if (std::isfinite(a->onset_t)) w << "; agreeing until " << std::setprecision(1) << a->onset_t - t0 << " s after the start";
+        w << "): is the track lost?";
+    }
+    warn(w.str());
+  }
+  if (!astray.empty()) {
+    std::ostringstream w;
+    for (std::size_t i = 0; i < astray.size(); ++i) w << (i ? " and " : "") << astray[i];
+    w << " agree with each other but not with the RFID segment poses, which wander off them: "
+         "the RFID tracker is astray, not the map-based tracks";
+    warn(w.str());
   }
   return out;
 }
@@ -1103,7 +1137,7 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   summary["tags"] = tags;
   summary["timing"] = timing;
   summary["recording"] = recording_json(rec);
-  summary["agreement"] = agreement_json(trackers, o.trackers.map_agreement_m, warn);
+  summary["agreement"] = agreement_json(trackers, o.trackers.map_agreement_m, rec.first_t, warn);
   write_file_atomically((tmp / "summary.json").string(), [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
   write_file_atomically((tmp / "metrics.csv").string(), [&](std::ostream& out) { out << scores.metrics_csv; });
   o.save((tmp / "config.ini").string());

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <complex>
 #include <random>
+#include <utility>
+#include <vector>
 
 namespace relock::rfid {
 namespace {
@@ -84,6 +86,71 @@ TEST(MultipathPhaseVariance, RssiNoiseOfKnownSpreadIsTakenOut) {
   EXPECT_NEAR(multipath_phase_variance(reads, kBeam, sigma), truth, tol);
   // Not taken out, the noise reads as multipath: sigma^2 dB^2 too much.
   EXPECT_NEAR(multipath_phase_variance(reads, kBeam, 0.0), truth + sigma * sigma * per_db * per_db, tol);
+}
+
+// A link's residuals over `travel_m` at 1 cm per read: a multipath error of
+// variance `s2` correlated as exp(-h / l) along the travel (a first-order
+// Gauss-Markov sequence; l = 0: white), white noise of `noise` rad, and a
+// part the filter predicts (`predicted` rad^2: the pose's and the offset's
+// uncertainty) drawn as such.
+LinkResiduals link_residuals(double s2, double l, double noise, double predicted, double travel_m, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  const double step = 0.01, a = l > 0 ? std::exp(-step / l) : 0.0;
+  LinkResiduals out(travel_m);
+  double m = std::sqrt(s2) * gauss(rng);
+  for (int k = 0; k * step <= travel_m; ++k) {
+    if (k > 0) m = a * m + std::sqrt(s2 * (1 - a * a)) * gauss(rng);
+    out.add(k * step, m + noise * gauss(rng) + std::sqrt(predicted) * gauss(rng), predicted);
+  }
+  return out;
+}
+
+// White multipath of known variance: the reads' own error variance is it
+// plus the noise's (the predicted part taken out), within four standard
+// errors of a sample variance (sqrt(2 / n) of it), and no correlation
+// length is claimed (c(0.1 m) within the scatter white residuals give it,
+// on at least 18 of 20 draws: 2 sigma is passed by 2.3 % of them).
+TEST(LinkResiduals, WhiteErrorOfKnownVarianceIsMeasuredWithoutCorrelation) {
+  const double s2 = 0.09, noise = 0.1, predicted = 0.02, travel = 20.0;
+  int correlated = 0;
+  for (unsigned seed = 1; seed <= 20; ++seed) {
+    const LinkResiduals r = link_residuals(s2, 0.0, noise, predicted, travel, seed);
+    const double total = s2 + noise * noise + predicted, n = static_cast<double>(r.size());
+    EXPECT_NEAR(r.error_variance(), s2 + noise * noise, 4 * total * std::sqrt(2.0 / n));
+    if (r.correlation_m(0.1) > 0) ++correlated;
+  }
+  EXPECT_LE(correlated, 2);
+}
+
+// Multipath correlated over l = 0.3 m (a ripple of about 1 m): over 20
+// draws of 50 m each the mean estimated length is l within four standard
+// errors of that mean (the draws' own scatter), plus the bias of removing
+// each draw's mean (it takes about 2 l / 50 m of the variance from every
+// lag: under 2 % of l); the error variance within four of its standard
+// errors likewise.
+TEST(LinkResiduals, CorrelatedErrorGivesItsCorrelationLength) {
+  const double s2 = 0.09, l = 0.3, noise = 0.1, travel = 50.0;
+  const int draws = 20;
+  std::vector<double> lengths, variances;
+  for (unsigned seed = 1; seed <= draws; ++seed) {
+    const LinkResiduals r = link_residuals(s2, l, noise, 0.0, travel, seed);
+    lengths.push_back(r.correlation_m(0.1));
+    variances.push_back(r.error_variance());
+  }
+  const auto mean_se = [](const std::vector<double>& v) {
+    double s = 0, s2 = 0;
+    for (double x : v) s += x, s2 += x * x;
+    const double n = static_cast<double>(v.size()), mean = s / n;
+    return std::make_pair(mean, std::sqrt((s2 / n - mean * mean) / (n - 1)));
+  };
+  const auto [l_mean, l_se] = mean_se(lengths);
+  EXPECT_NEAR(l_mean, l, 4 * l_se + 0.02 * l);
+  EXPECT_GT(l_se, 0.0);
+  const auto [v_mean, v_se] = mean_se(variances);
+  EXPECT_NEAR(v_mean, s2 + noise * noise, 4 * v_se);
+  // White residuals of the same variance give none.
+  EXPECT_EQ(link_residuals(s2 + noise * noise, 0.0, 0.0, 0.0, travel, 99).correlation_m(0.1), 0.0);
 }
 
 }  // namespace

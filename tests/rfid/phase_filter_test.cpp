@@ -144,13 +144,15 @@ struct Tally {
   }
 };
 
-Consistency noisy_runs(double true_walk, double walk, int runs) {
+Consistency noisy_runs(double true_walk, double walk, int runs, double* mean_nis = nullptr) {
   const double sigma = 0.1;
   const int steps = 200;
   const double init_xy = 0.01, init_yaw = 1.0 * M_PI / 180;
   std::mt19937_64 rng(5);
   std::normal_distribution<double> gauss(0.0, 1.0);
   Tally tally;
+  double nis = 0.0;
+  long nis_reads = 0;
   for (int run = 0; run < runs; ++run) {
     std::vector<double> offset = random_offsets(rng);
     std::vector<Eigen::Vector2d> last(offset.size());
@@ -168,10 +170,12 @@ Consistency noisy_runs(double true_walk, double walk, int runs) {
           if (k > 1) offset[link] += std::sqrt(true_walk * (ant - last[link]).norm()) * gauss(rng);
           last[link] = ant;
           f.update(read_at(truth, a, i, 0.05 * k, offset[link], sigma * gauss(rng), sigma * sigma));
+          if (f.last_nis() > 0) nis += f.last_nis(), ++nis_reads;
         }
     }
     tally.add(f, truth);
   }
+  if (mean_nis) *mean_nis = nis / static_cast<double>(nis_reads);
   return tally.result();
 }
 
@@ -219,7 +223,13 @@ Consistency stop_runs(double correlation_m, int runs) {
 // is well under the 4.6 deg / sqrt(2 m) = 3.3 deg the odometry alone leaves.
 TEST(PhaseFilter, ANoisyRunIsTrackedAsCloselyAsItsCovarianceClaims) {
   const int runs = 40;
-  const Consistency c = noisy_runs(0.0, 0.0, runs);
+  double nis = 0.0;
+  const Consistency c = noisy_runs(0.0, 0.0, runs, &nis);
+  // Its reads' innovations too: the mean of innovation^2 over its variance
+  // is 1 (what [window] filter_restart_nis compares with), within four
+  // standard errors of the mean of a chi^2 with 1 dof over the 40 x 200 x
+  // 11 reads that test the pose (sqrt(2 / n)).
+  EXPECT_NEAR(nis, 1.0, 4 * std::sqrt(2.0 / (runs * 200 * 11)));
   EXPECT_NEAR(c.nees, 3.0, 4 * std::sqrt(6.0 / runs));
   EXPECT_NEAR(c.yaw_ratio, 1.0, 3 / std::sqrt(2.0 * runs));
   EXPECT_LT(c.claimed_yaw_deg, 1.5);

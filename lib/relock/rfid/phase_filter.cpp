@@ -71,6 +71,13 @@ bool PhaseFilter::update(const PhaseObservation& r, bool measured, double gate_c
     remove(it);
     it = pieces_.end();
   }
+  Link* link = nullptr;
+  if (link_window_m_ > 0) {
+    link = &links_.try_emplace(key, Link{LinkResiduals(link_window_m_)}).first->second;
+    if (link->seen) link->travel += (ant - link->last).norm();
+    link->last = ant;
+    link->seen = true;
+  }
   const Eigen::Index n = P_.rows();
   if (it == pieces_.end()) {
     // A new piece: its first read fixes its offset (phase - prediction)
@@ -81,6 +88,7 @@ bool PhaseFilter::update(const PhaseObservation& r, bool measured, double gate_c
     P_.block(0, n, n, 1) = cross.transpose();
     P_(n, n) = (H * P_.topLeftCorner<3, 3>() * H.transpose())(0, 0) + r.variance;
     pieces_[key] = {n, r.t, ant, r.phase - r.wavenumber * range};
+    last_nis_ = 0.0;
     return true;
   }
   Piece& p = it->second;
@@ -93,12 +101,24 @@ bool PhaseFilter::update(const PhaseObservation& r, bool measured, double gate_c
     P_(p.slot, p.slot) += offset_walk_ * moved;
   else if (correlation_m_ > 0)
     variance *= std::max(1.0, correlation_m_ / std::max(moved, 1e-6));
+  if (link) {
+    // The link's own error variance, from its innovations: their square
+    // less what the pose's and the offset's uncertainty explain of it.
+    const auto& lr = link->residuals;
+    const double m = static_cast<double>(lr.size());
+    const double own = (m * lr.error_variance() + link_prior_reads_ * r.variance) / (m + link_prior_reads_);
+    // Shared over the link's own correlation length, as phase_std is over
+    // correlation_m; never below the configured weight.
+    variance = std::max(variance, own * std::max(1.0, lr.correlation_m(link_lag_m_) / std::max(moved, 1e-6)));
+  }
   const Eigen::VectorXd PH = P_.leftCols(3) * H.transpose() + P_.col(p.slot);
   const double S = H * PH.head<3>() + PH(p.slot) + variance;
   double innovation = 0.0;
   if (measured) {
     innovation = std::remainder(r.phase - r.wavenumber * range - p.offset, 2 * M_PI);
+    last_nis_ = innovation * innovation / S;
     if (gate_chi2 > 0 && innovation * innovation > gate_chi2 * S) return false;
+    if (link) link->residuals.add(link->travel, innovation, S - variance);
   }
   p.t = r.t;
   p.where = ant;

@@ -6,6 +6,7 @@
 #include <tuple>
 
 #include "relock/core/pose.h"
+#include "relock/rfid/multipath.h"
 
 namespace relock::rfid {
 
@@ -45,6 +46,18 @@ class PhaseFilter {
   PhaseFilter(double max_gap_s, double max_gap_m, double correlation_m = 0.0, double offset_walk = 0.0)
       : max_gap_s_(max_gap_s), max_gap_m_(max_gap_m), correlation_m_(correlation_m), offset_walk_(offset_walk) {}
 
+  /// Each link's reads weighed by at least their own error as the link's
+  /// innovations over `window_m` (> 0; 0: off) of its antenna's travel
+  /// measure it (LinkResiduals), shrunk to the read's variance by
+  /// `prior_reads` reads of it, shared over the link's own correlation
+  /// length (LinkResiduals::correlation_m at `lag_m`): a read never weighs
+  /// more than without it. The links' records outlive reset().
+  void set_link_weighting(double window_m, double prior_reads, double lag_m) {
+    link_window_m_ = window_m;
+    link_prior_reads_ = prior_reads;
+    link_lag_m_ = lag_m;
+  }
+
   void reset(const core::Pose2D& pose, const Eigen::Matrix3d& covariance);
   /// One odometry step (its increment in the robot's frame, taken along the
   /// mid heading) with the variances of its travel, turn and sideways slip.
@@ -61,6 +74,8 @@ class PhaseFilter {
   const core::Pose2D& pose() const { return pose_; }
   Eigen::Matrix3d covariance() const { return P_.topLeftCorner<3, 3>(); }
   std::size_t pieces() const { return pieces_.size(); }
+  /// The last update's innovation squared over its variance (0 for a piece's first read).
+  double last_nis() const { return last_nis_; }
 
  private:
   struct Piece {
@@ -73,6 +88,15 @@ class PhaseFilter {
   void remove(std::map<Key, Piece>::iterator it);
 
   double max_gap_s_, max_gap_m_, correlation_m_, offset_walk_;
+  double link_window_m_ = 0.0, link_prior_reads_ = 0.0, link_lag_m_ = 0.0;
+  struct Link {
+    LinkResiduals residuals;
+    double travel = 0.0;
+    Eigen::Vector2d last = Eigen::Vector2d::Zero();
+    bool seen = false;
+  };
+  std::map<Key, Link> links_;
+  double last_nis_ = 0.0;
   core::Pose2D pose_;
   Eigen::MatrixXd P_ = Eigen::Matrix3d::Identity();
   std::map<Key, Piece> pieces_;

@@ -15,7 +15,14 @@ PhaseFilterTrack::PhaseFilterTrack(const core::TagMap& tags, core::AntennaMounts
                                    const WindowOptions& window, const GlobalStartOptions& global)
     : filter_(segment.max_gap_s, segment.max_gap_m, window.multipath_correlation_m,
               window.filter_offset_std * window.filter_offset_std),
-      segment_(segment), window_(window), global_(global), refs_(tags), mounts_(std::move(mounts)) {}
+      segment_(segment), window_(window), global_(global), refs_(tags), mounts_(std::move(mounts)) {
+  // The links' correlation length at lags of 0.1 and 0.2 m of travel: past
+  // the 1 cm between reads, where white noise would hide it, and within the
+  // window, so that a link's residuals hold a few such pairs of lags.
+  constexpr double kLinkLagM = 0.1;
+  if (window.filter_link_multipath == "residuals")
+    filter_.set_link_weighting(window.length_m > 0 ? window.length_m : 1.0, window.filter_link_prior_reads, kLinkLagM);
+}
 
 void PhaseFilterTrack::predict(PhaseFilter& f, const core::Pose2D& step) const {
   // Per metre of the robot's travel. The estimator's covariance counts the
@@ -171,6 +178,12 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
     const bool out_of_reach = to_tag.dot(Eigen::Vector2d(std::cos(antenna.yaw), std::sin(antenna.yaw))) < 0 ||
                               to_tag.norm() > global_.farthest_read_m();
     const bool taken = filter_.update(obs, true, kReadGateChi2);
+    if (filter_.last_nis() > 0) {
+      // A gated read counts at the gate: it contradicts the pose, but one
+      // reflection's outlier must not decide alone.
+      nis_sum_ += std::min(filter_.last_nis(), kReadGateChi2);
+      ++nis_reads_;
+    }
     (taken ? used_ : gated_)++;
     verdicts_.push_back({r.t, obs.tag, out_of_reach || !taken});
   }
@@ -193,7 +206,19 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
     // covariance claims less than its error.
     const core::Pose2D p = filter_.pose(), q = estimator.pose();
     const Eigen::Vector3d d(p.x - q.x, p.y - q.y, core::wrap_to_pi(p.yaw - q.yaw));
-    if (d.dot((filter_.covariance() + estimator.covariance()).ldlt().solve(d)) <= segment_.gate_chi2) {
+    // ... unless the filter's own reads since the previous estimate agree
+    // with it (mean innovation^2 over its variance under
+    // filter_restart_nis): the reads' weights bound their error, so a filter
+    // they do not contradict is not the lost one. Where a wall reflects
+    // strongly the window's rigid, odometry-shaped fit bends to the
+    // multipath and contradicts a filter whose reads agree with it (lab_o at
+    // rho 0.99: mean 0.04-1.4 at those estimates), while after a slip or a
+    // kidnap the reads contradict the filter too (lab_kidnap: 0.8-3.2).
+    const double nis = nis_reads_ > 0 ? nis_sum_ / static_cast<double>(nis_reads_) : 0.0;
+    nis_sum_ = 0.0;
+    nis_reads_ = 0;
+    if (d.dot((filter_.covariance() + estimator.covariance()).ldlt().solve(d)) <= segment_.gate_chi2 ||
+        nis < window_.filter_restart_nis) {
       if (doubts_ > 0) --doubts_;
     } else if (++doubts_ >= segment_.lost_after) {
       restart();

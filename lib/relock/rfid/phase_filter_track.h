@@ -107,6 +107,8 @@ class PhaseFilterTrack {
   // antenna: its pose in the map at the read.
   double link_multipath_variance(const core::RfidRead& r, int tag, const core::AntennaMount& m, const core::Pose2D& antenna);
   double scale_ = 1.0;
+  double nis_sum_ = 0.0;  // the reads' innovation^2 over its variance since the last segment estimate
+  std::size_t nis_reads_ = 0;
   std::size_t used_ = 0, gated_ = 0, restarts_ = 0, starts_ = 0;
   unsigned doubts_ = 0;  // segment estimates contradicting the filter, in excess of agreeing ones
   struct Verdict {

@@ -103,6 +103,14 @@ void WindowOptions::bind(core::IniSection& s) {
       .add("filter_rssi_multipath", filter_rssi_multipath,
            "filtered: the reads' multipath variance from the RSSI, added to phase_std_rad^2: off | window (the last "
            "joint window's, needs rssi_multipath) | link (each link's RSSI over its last length_m of travel)")
+      .add("filter_link_multipath", filter_link_multipath,
+           "filtered: off | residuals (each link's reads weigh by at least their own error, measured from the link's "
+           "innovations over its last length_m of antenna travel)")
+      .add("filter_link_prior_reads", filter_link_prior_reads,
+           "filter_link_multipath = residuals: reads of phase_std_rad^2 the link's measured error is shrunk to")
+      .add("filter_restart_nis", filter_restart_nis,
+           "filtered: a contradicting segment estimate counts towards a restart only when the filter's reads since "
+           "the previous one have at least this mean innovation^2 over its variance; 0: always")
       .add("filter_offset_std_rad", filter_offset_std,
            "filtered: > 0, multipath as each phase piece's offset wandering by this, rad per sqrt(m) of antenna "
            "travel (the reads then white); 0: reads share their error over multipath_correlation_m");
@@ -130,6 +138,10 @@ void WindowOptions::validate(const std::string& source) const {
     throw Error(source + ": [window] filter_rssi_multipath: '" + filter_rssi_multipath + "' is not off, window or link");
   if (filter_rssi_multipath == "window" && !rssi_multipath)
     throw Error(source + ": [window] filter_rssi_multipath = window needs rssi_multipath = true (the window's RSSI)");
+  if (filter_link_multipath != "off" && filter_link_multipath != "residuals")
+    throw Error(source + ": [window] filter_link_multipath: '" + filter_link_multipath + "' is not off or residuals");
+  if (!(filter_link_prior_reads >= 0)) throw Error(source + ": [window] filter_link_prior_reads must be >= 0");
+  if (!(filter_restart_nis >= 0)) throw Error(source + ": [window] filter_restart_nis must be >= 0");
   if (!(filter_offset_std >= 0)) throw Error(source + ": [window] filter_offset_std_rad must be >= 0");
   if (output != "causal" && output != "smoothed" && output != "filtered")
     throw Error(source + ": [window] output: '" + output + "' is not causal, smoothed or filtered");

@@ -164,6 +164,26 @@ struct WindowOptions {
   // Default off: it costs lab_desks and lab_o's heading (docs/BENCHMARKS.md,
   // "Issue 8, sixth pass").
   std::string filter_rssi_multipath = "off";
+  // "filtered": "residuals" weighs each link's reads by at least their own
+  // error as the link's innovations over its last length_m of antenna
+  // travel measure it (rfid::LinkResiduals), shrunk to phase_std^2 by
+  // filter_link_prior_reads reads, shared over the link's own correlation
+  // length; "off" weighs every read by phase_std. Off by default: lab_desks
+  // and corridor_long worse, and at rho 0.99 a seed lost, its loose weights
+  // hiding it from filter_restart_nis (docs/BENCHMARKS.md, "Issue 8,
+  // seventh pass").
+  std::string filter_link_multipath = "off";
+  double filter_link_prior_reads = 20.0;
+  // "filtered": a segment estimate that contradicts the filter (segment
+  // gate_chi2) counts towards its restart (segment lost_after) only when
+  // the filter's reads since the previous estimate contradict it too: their
+  // mean innovation^2 over its variance is at least this (1: the reads err
+  // by more than their weights allow). 0: every contradicting estimate
+  // counts. Why: at a strongly reflecting site the window's estimates
+  // contradict a filter its reads agree with, and each restart moves it to
+  // the worse estimate (lab_o at rho 0.99: 3.2 restarts a run, 8.10 ->
+  // 5.98 cm without them; docs/BENCHMARKS.md, "Issue 8, seventh pass").
+  double filter_restart_nis = 1.0;
 
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;

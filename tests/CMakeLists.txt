@@ -23,6 +23,7 @@ add_executable(relock_tests
   rfid/phase_filter_test.cpp
   tracking/phase_filter_track_test.cpp
   rfid/pose_fit_test.cpp
+  rfid/segment_information_test.cpp
   rfid/unwrap_test.cpp
   rfid/corridor_bench_test.cpp
   rfid/tag_localization_test.cpp

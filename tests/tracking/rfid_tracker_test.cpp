@@ -350,11 +350,15 @@ TEST(RfidTracker, AWetPatchIsTrackedAsAScaleOnTheTravel) {
 // odometry covariance did exactly that before (3 times lost, 0.088 m mean
 // error after 1 m, 0.020 m with the bias in the prediction, and 1.6-2.6 cm
 // on the other nine seeds: docs/BENCHMARKS.md).
+// corridor_long simulated with `sets` into the temporary `dir`.
+Recording corridor_long(const std::vector<std::string>& sets, const std::string& dir) {
+  const sim::Scenario s = sim::Scenario::load(std::string(RELOCK_SOURCE_DIR) + "/config/corridor_long.ini", sets);
+  const auto out = sim::simulate(s, test::temp_dir(dir));
+  return load(out.rawlog.substr(0, out.rawlog.size() - 7));
+}
+
 TEST(RfidTracker, TheTrackOutlivesTheEndOfAWetPatch) {
-  const sim::Scenario s =
-      sim::Scenario::load(std::string(RELOCK_SOURCE_DIR) + "/config/corridor_long.ini", {"scenario.seed=4"});
-  const auto out = sim::simulate(s, test::temp_dir("wet_patch_end"));
-  const Recording r = load(out.rawlog.substr(0, out.rawlog.size() - 7));
+  const Recording r = corridor_long({"scenario.seed=4"}, "wet_patch_end");
   RfidTrackingOptions o;
   o.window.odometry_covariance = "propagated";
   const auto t = track(r, true, nullptr, o);
@@ -363,6 +367,30 @@ TEST(RfidTracker, TheTrackOutlivesTheEndOfAWetPatch) {
   const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
   ASSERT_TRUE(e && e->ate_mean_after_1m);
   EXPECT_LT(*e->ate_mean_after_1m, 0.04);
+}
+
+// A reader a quarter as fast (88 reference reads/s: 12 per 0.15 m
+// segment at 0.3 m/s): each link is still read more than once per
+// correlation length, so the segments carry nearly the information of the
+// bundled rate, and [segment] min_information = 1 (without the count)
+// accepts them. Under the count (min_reads = 20, the default) the tracker
+// refuses all 209 segments and its track is the odometry's, 1.8 m off
+// (docs/BENCHMARKS.md, session 9: 4.4 cm RMSE with the information).
+TEST(RfidTracker, AQuarterOfTheReadRateStillFixesOnTheSegmentsInformation) {
+  const Recording r = corridor_long({"rfid.round_s=0.04"}, "quarter_rate");
+  RfidTrackingOptions o;
+  o.segment.min_reads = 0;
+  o.segment.min_information = 1.0;
+  const auto t = track(r, true, nullptr, o);
+  EXPECT_GT(2 * t->counts().accepted, t->counts().segments);
+  EXPECT_EQ(t->counts().lost, 0u);
+  const auto e = eval::trajectory_errors(t->trajectory(), r.truth);
+  ASSERT_TRUE(e && e->ate_mean_after_1m);
+  // A tenth of the odometry's error: a track of the odometry's fails it.
+  EXPECT_LT(*e->ate_mean_after_1m, 0.18);
+  // The count refuses every segment.
+  const auto counted = track(r, true);
+  EXPECT_EQ(counted->counts().accepted, 0u);
 }
 
 TEST(RfidTracker, RfidSilentFor30sTheTrackGoesOnByOdometryAndRelocks) {

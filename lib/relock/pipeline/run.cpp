@@ -396,7 +396,9 @@ void warn_never_fixed(const char* tracker, const rfid::EstimatorCounts& c,
   // The rule behind the two reasons a reader's rate, the robot's speed or the
   // tags' density decide, so that a user of another reader finds the key.
   static const std::map<std::string, std::string> rules{
-      {"too few reference reads in the segment", "; a segment ([segment] length_m of travel) needs [segment] min_reads reference reads"},
+      {"too few reference reads in the segment", "; a segment ([segment] length_m of travel) needs [segment] min_reads reference reads (at least one)"},
+      {"too little information in the segment's reads",
+       "; a segment's reads ([segment] length_m of travel) need [segment] min_information times the odometry's across the window"},
       {"too few reference tags in the window", "; the window ([window] length_m) needs [segment] min_tags reference tags"}};
   const auto rule = rules.find(top);
   warn(std::string(tracker) + ": no RFID segment pose accepted in the whole run (" + std::to_string(c.segments) +

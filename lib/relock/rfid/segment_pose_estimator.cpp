@@ -19,7 +19,10 @@ void SegmentOptions::bind(core::IniSection& s) {
       .add("max_gap_s", max_gap_s, "a longer pause in one link's reads starts a new phase piece (own offset)")
       .add("max_gap_m", max_gap_m, "so does more antenna travel between two reads (lambda / 8 at 866 MHz)")
       .add("min_piece_reads", min_piece_reads, "shorter phase pieces are dropped")
-      .add("min_reads", min_reads, "reads in the current segment; fewer: no estimate")
+      .add("min_reads", min_reads, "reads in the current segment; fewer: no estimate (with min_information: 0, a floor)")
+      .add("min_information", min_information,
+           "> 0: the current segment's reads must measure its pose, in their best direction, this many times as well "
+           "as the odometry relays it across the window ([window] length_m; 1: the physical bar); 0: off")
       .add("min_tags", min_tags, "reference tags in the window; fewer: no estimate")
       .add("max_residual_rad", max_residual, "RMS phase residual; above: the estimate is rejected")
       .add("max_position_std_m", max_position_std, "position std; above: rejected")
@@ -53,6 +56,7 @@ void SegmentOptions::validate(const std::string& source) const {
   positive("read_correlation_m", fit.read_correlation_m);
   positive("odometry_std_xy", odometry_std_xy);
   positive("odometry_std_yaw_deg", odometry_std_yaw);
+  if (!(min_information >= 0)) throw Error(source + ": [segment] min_information must be >= 0");
   if (min_piece_reads < 2) throw Error(source + ": [segment] min_piece_reads must be >= 2");
   if (min_tags < 1) throw Error(source + ": [segment] min_tags must be >= 1");
   if (lost_after < 1) throw Error(source + ": [segment] lost_after must be >= 1");
@@ -317,6 +321,12 @@ double position_std(const Eigen::Matrix3d& c) {
 
 }  // namespace
 
+double information_over_odometry(const Eigen::Matrix3d& information, double travel, const SegmentOptions& so) {
+  const Eigen::Vector3d q = std::sqrt(travel) * Eigen::Vector3d(so.odometry_std_xy, so.odometry_std_xy, so.odometry_std_yaw);
+  const Eigen::Matrix3d n = q.asDiagonal() * information * q.asDiagonal();
+  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(0.5 * (n + n.transpose()), Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
+}
+
 std::vector<double> SegmentPoseEstimator::piece_weights(const std::vector<int>& reads, const std::vector<double>& travel,
                                                         double correlation_m, const std::vector<double>* multipath,
                                                         double variance_factor) const {
@@ -361,7 +371,7 @@ SegmentEstimate SegmentPoseEstimator::fit_segment() {
   PoseFit f;
   for (int round = 0;; ++round) {
     st = build(first, segment_start_, skip);
-    if (st.moving < so_.min_reads) {
+    if (st.moving == 0 || st.moving < so_.min_reads) {
       est.reason = "too few reference reads in the segment";
       push_anchor();
       return finish(est);
@@ -411,14 +421,35 @@ SegmentEstimate SegmentPoseEstimator::fit_segment() {
     push_anchor();
     return finish(est);
   }
+  // Too little information of its own ([segment] min_information): no
+  // estimate. Its residual had its say above, so that phases contradicting
+  // a wrong track still count towards lost (a wrong global fix 3 m off
+  // places the antenna far from the tags it reads, which leaves the
+  // segment little information at that pose: refused before the fit, such
+  // segments hid the contradiction, corridor_long seed 3: 131 of them, never
+  // lost, 18 m off at the end). One that agrees with the prediction still
+  // counts as agreeing, as a segment of 20 reads did under the old count;
+  // one that does not is no evidence: its weak direction is free.
+  const bool informative =
+      !(so_.min_information > 0) ||
+      information_over_odometry(
+          moving_information(st.reads, st.n_pieces, prediction, wo_.phase_std, so_.fit.read_correlation_m, &st.travel),
+          std::max(wo_.length_m, so_.length_m), so_) >= so_.min_information;
+  const auto uninformative = [&]() -> SegmentEstimate& {
+    est.reason = "too little information in the segment's reads";
+    push_anchor();
+    return finish(est);
+  };
   const Eigen::Vector3d d(f.pose.x - prediction.x, f.pose.y - prediction.y, core::wrap_to_pi(f.pose.yaw - prediction.yaw));
   const Eigen::Matrix3d S = cov_ + f.covariance;
   if (!(d.dot(S.ldlt().solve(d)) <= so_.gate_chi2)) {
+    if (!informative) return uninformative();
     est.reason = "inconsistent with the odometry (gate)";
     if (!doubt()) push_anchor();
     return finish(est);
   }
   if (doubts_ > 0) --doubts_;
+  if (!informative) return uninformative();
   if (joint) {
     push_anchor();
     if (!smooth(q.empty() ? f.pose : prediction, est, skip)) return finish(est);

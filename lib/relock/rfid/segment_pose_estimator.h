@@ -28,7 +28,25 @@ struct SegmentOptions {
   double max_gap_s = 0.5;         // a longer pause in a link's reads starts a new phase piece
   double max_gap_m = 0.04;        // so does more antenna travel (lambda / 8 at 866 MHz)
   unsigned min_piece_reads = 5;   // shorter pieces are dropped (their offset would absorb them)
-  unsigned min_reads = 20;        // reads in the current segment; fewer: no estimate
+  // Reads in the current segment; fewer: no estimate. A count grows with
+  // the reader's rate and falls with the robot's speed (corridor_long at a
+  // quarter of the rate: 209 of 209 segments refused); min_information is
+  // the rate-free rule, which wants this at 0 (a floor only).
+  unsigned min_reads = 20;
+  // > 0: the current segment's reads must measure its pose, in their
+  // best-measured direction, at least this many times as well as the
+  // odometry relays a pose across the window (odometry_std_* over [window]
+  // length_m, at least length_m): the largest eigenvalue of Q^1/2 I Q^1/2,
+  // I their Fisher information ([window] phase_std_rad, one read per
+  // read_correlation_m of each piece, the pieces' offsets pinned by the
+  // window's older reads: rfid::moving_information). 1 is the physical bar:
+  // below it the window's estimate of this pose is the odometry's from its
+  // neighbours. Default 0 (off; with min_reads 20): with 1 and min_reads 0
+  // corridor_long's fused track at a quarter of the read rate goes 42.7 ->
+  // 2.6 cm and at twice the speed 6.9 -> 1.5 cm, warehouse_crowd's 2.1 ->
+  // 1.7 cm, but with half the references corridor_long's RFID-only heading
+  // is 1.2 deg worse (docs/BENCHMARKS.md, session 9).
+  double min_information = 0.0;
   unsigned min_tags = 2;          // reference tags in the window
   double max_residual = 0.6;      // rad, RMS; above: rejected
   double max_position_std = 0.10; // m
@@ -168,6 +186,12 @@ struct WindowOptions {
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;
 };
+
+/// [segment] min_information's measure: the largest eigenvalue of a pose
+/// information (x, y, yaw) whitened by the odometry's random walk over
+/// `travel` m (`options` odometry_std_xy, odometry_std_yaw): 1 is a
+/// direction known as well as the odometry knows it after that travel.
+double information_over_odometry(const Eigen::Matrix3d& information, double travel, const SegmentOptions& options);
 
 /// One segment's outcome.
 struct SegmentEstimate {

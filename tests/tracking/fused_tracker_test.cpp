@@ -28,6 +28,18 @@ struct Outcome {
   FusionCounts counts;
 };
 
+// The robot's odometry noise as config/*_run.ini state it, KLD from 500.
+FilterOptions robot_filter(unsigned seed = 1) {
+  FilterOptions fo;
+  fo.particles = 500;
+  fo.adaptive = true;
+  fo.motion_time_std_yaw = 2.0 * M_PI / 180;
+  fo.motion_time_std_xy = 0.0063;
+  fo.motion_min_std_xy = 0.002;
+  fo.seed = seed;
+  return fo;
+}
+
 double after_1m(const Tracker& t, const core::Trajectory& truth) {
   const auto e = eval::trajectory_errors(t.trajectory(), truth);
   return e && e->ate_mean_after_1m ? *e->ate_mean_after_1m : INFINITY;
@@ -95,9 +107,10 @@ TEST(FusedTracker, AsGoodAsTheBetterSensorOnLabDesks) {
 // lidar, and the poses weigh (figures from before the segment estimates
 // stopped weighing beside the filter's poses). The aim, fused <= 1.1 x the
 // better sensor as AsGoodAsTheBetterSensorOnLabDesks asks, is not met yet
-// with this test's default [filter] (0.337 cm on this recording with the pose
-// at every update as well, 1.15 x RFID-only; with the robot's noise, the
-// next test): when it is, this test should ask it.
+// with this test's default [filter] (with the [fusion] defaults of session
+// 9, filter seeds 1-4: 0.357 cm on this recording, 1.22 x RFID-only; 0.324,
+// 1.11 x, with between_updates = filter): when it is, this test should ask
+// it, and [window] output = filtered can be the default.
 Outcome track_with_phase_filter(const Recording& r) {
   RfidTrackingOptions ro;
   ro.window.output = "filtered";
@@ -165,6 +178,26 @@ TEST(FusedTracker, WithThePhaseFilterAtEveryUpdateTheDefaultFilterFollowsTheRfid
   EXPECT_GT(o.counts.used, 500u);  // about one per scan
 }
 
+// The scan's likelihood field is much of what holds the fused track off
+// the filtered RFID-only one on this recording: 45 rays of 5 cm std claim
+// about 7 mm per scan, scan after scan, where the lidar's error is a
+// centimetre of the map's 5 cm cells that the same walls repeat. With the
+// fused filter's field at 10 cm ([fusion] scan_std_hit; one scan then
+// claims about the cells' 1.4 cm), filter seeds 1-4: 0.330-0.333 cm
+// against 0.357-0.358 at [filter]'s 5 cm (RFID-only 0.293; 0.93 x, the
+// seeds' spread 0.3 %). The bound, 0.95 x, is 8 of those spreads above it.
+// Not the default: corridor_long, lab_o and warehouse_crowd are worse with
+// it over 10 seeds (docs/BENCHMARKS.md "Session 9").
+TEST(FusedTracker, AWiderScanLikelihoodBringsTheFusedTrackCloserToTheFilteredRfidOnlyTrack) {
+  RfidTrackingOptions ro;
+  ro.window.output = "filtered";
+  FusionOptions wide;
+  wide.scan_std_hit = 0.1;
+  const Outcome narrow = track(bundled("lab_desks"), true, nullptr, ro, {});
+  const Outcome o = track(bundled("lab_desks"), true, nullptr, ro, wide);
+  EXPECT_LE(o.fused, 0.95 * narrow.fused) << "rfid " << o.rfid;
+}
+
 // lab_o: a square room, the lidar's global start cannot tell its four
 // symmetric poses apart; the tags can.
 TEST(FusedTracker, GlobalStartInASymmetricRoomSeedsFromTheTags) {
@@ -205,18 +238,25 @@ TEST(FusedTracker, StaysWithTheTagsWhereTheCorridorBlindsTheLidar) {
 
 // The same corridor with the window's travel scale ([window]
 // travel_scale_std = 0.3): the estimator's poses follow the floor on the
-// wet patch instead of the spinning wheels (0.3-0.45 m off without it), and
-// the blind-axis move takes the cloud with them. Bundled recording, error
-// after 1 m: rfid 2.48 cm (3.56 without), fused over filter seeds 1-16
-// 1.42 cm, 0.57 x rfid (1.31-1.52 cm; 2.27 cm, 0.92 x this rfid, without
-// the scale). The bound, 0.7 x rfid over seeds 1-4, lies more than 0.1 of
-// rfid from each (the seeds' sd: 0.02 of rfid, 0.01 for a mean of 4).
+// wet patch instead of the spinning wheels (0.3-0.45 m off without it), the
+// phase filter takes the scale, and the fused filter follows them. The
+// wheels gain 0.6 m on the patch; the RFID-only track with the scale keeps
+// 1.16 cm of mean error after 1 m on this recording, 2 % of that (3 cm, 5 %,
+// asked below), and the lidar cannot see the slip: the fused track must keep
+// no more of it than the tags' own track, fused <= RFID-only. Filter seeds
+// 1-4: 0.97-1.06 cm (mean 1.03, 0.89 x RFID-only; sd of the mean 0.02 cm,
+// the bound 6 of those above it); without the scale 1.85-1.94 cm (mean
+// 1.90, 1.64 x the scaled RFID-only track, which the bound would fail by
+// 37 sd of that mean).
 TEST(FusedTracker, FollowsTheWetPatchWithTheWindowsTravelScale) {
   const Recording& r = bundled("corridor_long");
   RfidTrackingOptions scaled;
   scaled.window.travel_scale_std = 0.3;
   const auto start = r.truth.poses().front().pose;
-  RfidTracker rfid(r.tags, r.mounts, scaled, start);
+  // The RFID-only track of the phase filter the fused filter takes.
+  RfidTrackingOptions rfid_only = scaled;
+  rfid_only.window.output = "filtered";
+  RfidTracker rfid(r.tags, r.mounts, rfid_only, start);
   for (const auto& e : r.events) rfid.process(e);
   const double e_rfid = after_1m(rfid, r.truth);
   EXPECT_GT(rfid.counts().travel_scaled, 0u);
@@ -230,7 +270,7 @@ TEST(FusedTracker, FollowsTheWetPatchWithTheWindowsTravelScale) {
     EXPECT_GT(fused.rfid_counts()->travel_scaled, 0u);
   }
   EXPECT_LT(e_rfid, 0.03);
-  EXPECT_LE(sum / 4, 0.7 * e_rfid) << "rfid " << e_rfid;
+  EXPECT_LE(sum / 4, e_rfid) << "rfid " << e_rfid;
 }
 
 // warehouse_symmetric: identical aisles and a 5 m lidar, unknown start; the
@@ -411,6 +451,33 @@ TEST(FusedTracker, AnEstimatorLostAtTheKidnapSearchesWhereTheScansAskedIt) {
   EXPECT_GE(fused.rfid_counts()->lost + fused.rfid_counts()->checks_moved, 1u);
 }
 
+// A driver that repeats its last pose for 10 s while the robot drives on
+// (lab_desks, 7 m, scenario seed 1, the robot's noise): the odometry says
+// "no motion", and the phase filter's process model, whose noise grows
+// with the travel only, then says "certainly none". As the optimal
+// proposal's prior alone that left the particles no spread at all: every
+// draw an exact copy of its ancestor, the scans could not move the cloud,
+// and it stayed with the phase filter, whose reads it gates out as the
+// robot moves away (fused 30.6 cm ATE RMSE against the lidar's 18.4,
+// RFID-only 26.2). The prior takes [filter]'s noise that does not grow with
+// the travel as well (time noise, floor): 15.5 cm, [filter]'s own motion
+// model as the prior 16.5 (seeds 2-3: 17.7 and 16.2 against 32.1 and 31.3
+// before, lidar 17.6 and 19.3). The bound: as good as the lidar, which the
+// fused track holds when the tags are lost.
+TEST(FusedTracker, AFrozenOdometryLeavesTheScansTheirSay) {
+  const sim::Scenario s = sim::Scenario::load(std::string(RELOCK_SOURCE_DIR) + "/config/lab_desks.ini",
+                                              {"scenario.seed=1", "path.length=7", "odometry.freezes=30 40"});
+  const auto out = sim::simulate(s, test::temp_dir("frozen_odometry"));
+  const Recording r = test::load_recording(out.rawlog.substr(0, out.rawlog.size() - 7), out.gridmap);
+  const FilterOptions fo = robot_filter();
+  const core::Pose2D start = r.truth.poses().front().pose;
+  ParticleFilterTracker lidar("lidar", r.grid, fo, start), fused("fused", r.grid, fo, start, RfidFusion{r.tags, r.mounts, {}, {}});
+  for (const auto& e : r.events) lidar.process(e), fused.process(e);
+  const auto el = eval::trajectory_errors(lidar.trajectory(), r.truth), ef = eval::trajectory_errors(fused.trajectory(), r.truth);
+  ASSERT_TRUE(el && ef);
+  EXPECT_LE(ef->ate_rmse, el->ate_rmse);
+}
+
 // warehouse_crowd, the README's demo: crowds in the aisles' middles, where
 // the estimator (reference tags only at the rack ends) has no pose to give
 // for a minute at a time. Weighing every segment's whole pose counts the
@@ -422,21 +489,19 @@ TEST(FusedTracker, AnEstimatorLostAtTheKidnapSearchesWhereTheScansAskedIt) {
 // information (segment_information = channel): 2.0 / 1.8 / 1.1 cm, 1.03 x.
 // The bound, 1.2 x the lidar over the three seeds, lies between the two
 // (about one sd of a mean of three runs from the channel's: a regression
-// guard on these seeds, not a claim about every recording).
+// guard on these seeds, not a claim about every recording). The segment
+// estimates are what it weighs (rfid_source = segments; the phase filter's
+// poses, the default, are another mode).
 TEST(FusedTracker, CorrelatedSegmentPosesAreNotCountedTwiceOnTheDemo) {
   const Recording& r = bundled("warehouse_crowd");
   const core::Pose2D start = r.truth.poses().front().pose;
   double lidar = 0, fused = 0;
   for (unsigned seed = 1; seed <= 3; ++seed) {
-    FilterOptions fo;
-    fo.particles = 500;
-    fo.adaptive = true;
-    fo.motion_time_std_yaw = 2.0 * M_PI / 180;
-    fo.motion_time_std_xy = 0.0063;
-    fo.motion_min_std_xy = 0.002;
-    fo.seed = seed;
+    const FilterOptions fo = robot_filter(seed);
     RfidFusion rfid{r.tags, r.mounts, {}, {}};
+    rfid.fusion.rfid_source = "segments";
     rfid.fusion.segment_information = "channel";
+    rfid.fusion.validate("test");
     ParticleFilterTracker l("lidar", r.grid, fo, start), f("fused", r.grid, fo, start, rfid);
     for (const auto& e : r.events) l.process(e), f.process(e);
     const auto el = eval::trajectory_errors(l.trajectory(), r.truth), ef = eval::trajectory_errors(f.trajectory(), r.truth);

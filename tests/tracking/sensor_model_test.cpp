@@ -93,42 +93,69 @@ TEST(SensorModel, FusionOptionsRejectUnknownWaysToTakeASegmentPose) {
   EXPECT_THROW(o.validate("x.ini"), Error);
   // The phase filter's poses weigh with their own increment: the
   // estimator's on top would not be of the same filter.
-  o.rfid_source = "filter";
+  o = FusionOptions{};
   EXPECT_NO_THROW(o.validate("x.ini"));
   o.segment_information = "increment";
   EXPECT_THROW(o.validate("x.ini"), Error);
+  o.rfid_source = "segments";
+  EXPECT_NO_THROW(o.validate("x.ini"));
   // How the phase filter's poses are taken.
   const auto refused = [](const std::function<void(FusionOptions&)>& set) {
     FusionOptions f;
     set(f);
     EXPECT_THROW(f.validate("x.ini"), Error);
   };
+  const auto accepted = [](const std::function<void(FusionOptions&)>& set) {
+    FusionOptions f;
+    set(f);
+    EXPECT_NO_THROW(f.validate("x.ini"));
+    return f;
+  };
   refused([](FusionOptions& f) { f.filter_pose_at = "scans"; });
   refused([](FusionOptions& f) { f.rfid_proposal = "kalman"; });
   refused([](FusionOptions& f) { f.between_updates = "segments"; });
   refused([](FusionOptions& f) { f.filter_covariance_scale = 0; });
-  // Keys that act only together are refused alone.
-  refused([](FusionOptions& f) { f.filter_pose_at = "updates"; });
-  refused([](FusionOptions& f) { f.between_updates = "filter"; });
-  refused([](FusionOptions& f) {
-    f.rfid_source = "filter";
-    f.rfid_proposal = "optimal";
-  });
-  refused([](FusionOptions& f) {
-    f.rfid_source = "filter";
-    f.filter_pose_at = "updates";
-    f.rfid_proposal = "optimal";
+  // The defaults are the phase filter's mode with the optimal proposal.
+  EXPECT_TRUE(accepted([](FusionOptions&) {}).optimal_proposal());
+  // One key set leaves that mode, the keys of the mode at their defaults
+  // then not acting: no run has to unset four keys to leave it.
+  EXPECT_FALSE(accepted([](FusionOptions& f) { f.rfid_source = "segments"; }).optimal_proposal());
+  EXPECT_FALSE(accepted([](FusionOptions& f) { f.filter_pose_at = "segments"; }).optimal_proposal());
+  EXPECT_FALSE(accepted([](FusionOptions& f) { f.rfid_proposal = "weights"; }).optimal_proposal());
+  EXPECT_FALSE(accepted([](FusionOptions& f) { f.segment_information = "channel"; }).optimal_proposal());
+  accepted([](FusionOptions& f) { f.between_updates = "filter"; });
+  accepted([](FusionOptions& f) {
+    f.rfid_source = "segments";
     f.segment_information = "channel";
   });
-  refused([](FusionOptions& f) { f.proposal_motion = "model"; });
-  refused([](FusionOptions& f) { f.proposal_kld_bin_xy = 0.005; });
-  refused([](FusionOptions& f) { f.proposal_kld_bin_yaw = 0.25 * M_PI / 180; });
+  // A key set off its default outside the mode it acts in is refused: the
+  // run would be the one without it, unsaid.
+  refused([](FusionOptions& f) {
+    f.rfid_source = "segments";
+    f.filter_pose_at = "segments";
+  });
+  refused([](FusionOptions& f) {
+    f.rfid_source = "segments";
+    f.between_updates = "filter";
+  });
+  for (const auto& leave : std::vector<std::function<void(FusionOptions&)>>{
+           [](FusionOptions& f) { f.rfid_source = "segments"; }, [](FusionOptions& f) { f.filter_pose_at = "segments"; },
+           [](FusionOptions& f) { f.rfid_proposal = "weights"; },
+           [](FusionOptions& f) { f.segment_information = "channel"; }}) {
+    refused([&](FusionOptions& f) {
+      leave(f);
+      f.proposal_motion = "model";
+    });
+    refused([&](FusionOptions& f) {
+      leave(f);
+      f.proposal_kld_bin_xy = 0.005;
+    });
+    refused([&](FusionOptions& f) {
+      leave(f);
+      f.proposal_kld_bin_yaw = 0.25 * M_PI / 180;
+    });
+  }
   FusionOptions together;
-  together.rfid_source = "filter";
-  together.filter_pose_at = "updates";
-  together.rfid_proposal = "optimal";
-  together.between_updates = "filter";
-  EXPECT_NO_THROW(together.validate("x.ini"));
   together.proposal_kld_bin_xy = 0.005;
   together.proposal_motion = "model";
   EXPECT_NO_THROW(together.validate("x.ini"));

@@ -59,6 +59,7 @@ void FusionOptions::bind(core::IniSection& s) {
            "and sharp RFID poses move the cloud along it (0: off)")
       .add("degenerate_odometry_std", degenerate_odometry_std,
            "m per m of travel: the odometry's error along that direction, growing linearly while the lidar is blind to it")
+      .add("scan_std_hit", scan_std_hit, "m; the fused filter's likelihood field std (0: [filter] lf_std_hit)")
       .add("seed_std_xy", seed_std_xy, "m, spread of the particles around the RFID global fix")
       .add_degrees("seed_std_yaw_deg", seed_std_yaw, "heading spread around the RFID global fix");
 }
@@ -94,25 +95,26 @@ void FusionOptions::validate(const std::string& source) const {
     throw Error(source + ": [fusion] proposal_motion must be filter or model, not '" + proposal_motion + "'");
   if (between_updates != "odometry" && between_updates != "filter")
     throw Error(source + ": [fusion] between_updates must be odometry or filter, not '" + between_updates + "'");
-  // Keys that act only together are refused alone: a run that names one
-  // would otherwise be the run without it, unsaid.
-  if (rfid_source != "filter" && (filter_pose_at != "segments" || between_updates != "odometry"))
-    throw Error(source + ": [fusion] filter_pose_at = updates and between_updates = filter need rfid_source = filter");
-  if (rfid_proposal == "optimal" && (filter_pose_at != "updates" || segment_information == "channel"))
-    throw Error(source +
-                ": [fusion] rfid_proposal = optimal needs filter_pose_at = updates and a segment_information other than "
-                "channel");
-  if (proposal_motion == "model" && rfid_proposal != "optimal")
-    throw Error(source + ": [fusion] proposal_motion = model needs rfid_proposal = optimal");
+  // Keys that act only in another key's mode are refused off their
+  // defaults outside it: a run that names one would otherwise be the run
+  // without it, unsaid. At their defaults they simply do not act (the
+  // defaults are the phase filter's mode, and a run that sets rfid_source =
+  // segments alone must not have to unset four keys).
   const FusionOptions defaults;
-  const auto set = [](double v, double d) { return std::abs(v - d) > 1e-9 * d; };  // a config.ini's round trip is no setting
-  if (rfid_proposal != "optimal" &&
-      (set(proposal_kld_bin_xy, defaults.proposal_kld_bin_xy) || set(proposal_kld_bin_yaw, defaults.proposal_kld_bin_yaw)))
-    throw Error(source + ": [fusion] proposal_kld_bin_xy and proposal_kld_bin_yaw_deg need rfid_proposal = optimal");
-  // The filter's poses bring their own increment (rfid_source); taking
-  // another of it would count its information as missing twice.
+  if (rfid_source != "filter" && filter_pose_at != defaults.filter_pose_at)
+    throw Error(source + ": [fusion] filter_pose_at = " + filter_pose_at + " needs rfid_source = filter");
+  if (rfid_source != "filter" && between_updates != defaults.between_updates)
+    throw Error(source + ": [fusion] between_updates = " + between_updates + " needs rfid_source = filter");
   if (rfid_source == "filter" && segment_information == "increment")
-    throw Error(source + ": [fusion] rfid_source = filter weighs its own increment: segment_information is posterior or channel");
+    throw Error(source + ": [fusion] segment_information = increment needs rfid_source = segments (the phase filter's "
+                         "poses weigh their own increment)");
+  const auto set = [](double v, double d) { return std::abs(v - d) > 1e-9 * d; };  // a config.ini's round trip is no setting
+  if (!optimal_proposal() &&
+      (proposal_motion != defaults.proposal_motion || set(proposal_kld_bin_xy, defaults.proposal_kld_bin_xy) ||
+       set(proposal_kld_bin_yaw, defaults.proposal_kld_bin_yaw)))
+    throw Error(source + ": [fusion] proposal_motion and proposal_kld_bin_* act only with the optimal proposal: "
+                         "rfid_proposal = optimal, rfid_source = filter, filter_pose_at = updates, segment_information "
+                         "other than channel");
   if (!(outlier_weight > 0 && outlier_weight < 1)) throw Error(source + ": [fusion] outlier_weight must be in (0, 1)");
   if (!(inject_fraction > 0 && inject_fraction <= 1)) throw Error(source + ": [fusion] inject_fraction must be in (0, 1]");
   if (!(suspect_ratio >= 0 && suspect_ratio < 1)) throw Error(source + ": [fusion] suspect_ratio must be in [0, 1)");
@@ -121,6 +123,7 @@ void FusionOptions::validate(const std::string& source) const {
   positive("degenerate_odometry_std", degenerate_odometry_std);
   if (!(inject_min_fit_ratio >= 0 && inject_min_fit_ratio <= 1))
     throw Error(source + ": [fusion] inject_min_fit_ratio must be in [0, 1]");
+  if (!(scan_std_hit >= 0)) throw Error(source + ": [fusion] scan_std_hit must be >= 0");
   if (inject_after < 1) throw Error(source + ": [fusion] inject_after must be >= 1");
 }
 

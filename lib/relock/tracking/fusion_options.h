@@ -35,15 +35,18 @@ struct FusionOptions {
   // filter's own process model, is the prior of the increment (its
   // consecutive poses share their reads; whole, each would count them
   // again). The gate, injections and the global fixes stay with the whole
-  // pose and the segments as before.
-  std::string rfid_source = "segments";
+  // pose and the segments as before. The default since session 9, with
+  // the pose at every update and the optimal proposal below: better than
+  // the segment poses on every case measured (docs/BENCHMARKS.md
+  // "Session 9").
+  std::string rfid_source = "filter";
   // When the fused filter takes the phase filter's pose: "segments", at each
   // accepted segment's time (every segment.length_m of travel); "updates",
   // at every update of its own (each scan, or each prediction without one).
   // The phase filter corrects the pose with every read, so between two
   // segments (0.75 s at 0.2 m/s) the fused track would otherwise ride on
   // the odometry while the RFID-only one does not.
-  std::string filter_pose_at = "segments";
+  std::string filter_pose_at = "updates";
   // The phase filter's increments weigh with their covariance times this,
   // without the min_std floor (which stays on whole poses and the gate).
   double filter_covariance_scale = 1.0;
@@ -51,8 +54,9 @@ struct FusionOptions {
   // enters: "weights", it weighs the moved particles; "optimal", each
   // particle is drawn from its motion prior updated by it (the optimal
   // proposal for a Gaussian pose measurement) and weighed by its predictive
-  // likelihood. Gaussian motion model only (Thrun's: weights).
-  std::string rfid_proposal = "weights";
+  // likelihood. Gaussian motion model only (Thrun's: weights). Acts only
+  // where optimal_proposal() holds.
+  std::string rfid_proposal = "optimal";
   // The optimal proposal's prior for the phase filter's increment: "filter",
   // each particle moved by the phase filter's own prediction since the last
   // update (its odometry model, travel scale included: the one the
@@ -68,7 +72,11 @@ struct FusionOptions {
   double proposal_kld_bin_yaw = 0.5 * M_PI / 180;
   // Between two updates the track follows "odometry", or the phase
   // filter's "filter" motion (rfid_source = filter; its reads correct each
-  // odometry sample).
+  // odometry sample). Not the default: where the phase filter is lost
+  // (warehouse_crowd's aisles without references) its corrections jump
+  // between two scans, to 1.9 m, and the track with them (bundled
+  // warehouse_crowd 3.42 cm ATE RMSE against 1.34 with the odometry;
+  // docs/BENCHMARKS.md "Session 9").
   std::string between_updates = "odometry";
   double unmeasured_std_xy = 1.0;  // m: an increment's std where the segment added nothing
   double unmeasured_std_yaw = 30.0 * M_PI / 180;
@@ -98,8 +106,29 @@ struct FusionOptions {
   // error of 0.2-0.4 per m (0.1: 0.079 m, 1: 0.080 m).
   double degenerate_std = 0.1;           // m
   double degenerate_odometry_std = 0.2;  // m per m of travel
+  // The fused filter's likelihood field std (m; 0: [filter] lf_std_hit).
+  // Each scan weighs as if its rays and the scans one after another were
+  // independent: a few millimetres per scan, where the lidar's error is a
+  // centimetre that the map's same walls repeat scan after scan. Beside
+  // the phase filter's millimetre posterior that pulls the fused track to
+  // the lidar's bias. 0.1 (one scan then claims about the cells' 1.4 cm)
+  // brings lab_desks closer to the filtered RFID-only track but makes
+  // corridor_long, lab_o and warehouse_crowd worse: off (docs/BENCHMARKS.md
+  // "Session 9").
+  double scan_std_hit = 0.0;
   double seed_std_xy = 0.15;       // m, particles around the RFID global fix (global start)
   double seed_std_yaw = 8.0 * M_PI / 180;
+
+  /// Whether the phase filter's pose at every update moves the particles
+  /// (rfid_proposal = optimal, with the keys it needs): with the defaults,
+  /// a run that sets rfid_source = segments, filter_pose_at = segments or
+  /// segment_information = channel runs without it, and the keys that act
+  /// only with it (proposal_motion, proposal_kld_bin_*) are then refused
+  /// off their defaults.
+  bool optimal_proposal() const {
+    return rfid_proposal == "optimal" && rfid_source == "filter" && filter_pose_at == "updates" &&
+           segment_information != "channel";
+  }
 
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;

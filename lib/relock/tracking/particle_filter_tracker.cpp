@@ -36,7 +36,6 @@ struct ParticleFilterTracker::Impl {
   std::shared_ptr<mrpt::maps::COccupancyGridMap2D> grid;  // MRPT wants a mutable map for its caches
   FilterOptions o;
   std::optional<core::Pose2D> start;
-  double kld_bin_xy = 0, kld_bin_yaw = 0;  // [filter]'s, or [fusion]'s where the phase filter proposes
   mrpt::slam::CMonteCarloLocalization2D pdf;  // the particles (MRPT's container; relock's steps, below)
   mrpt::obs::CActionRobotMovement2D::TMotionModelOptions motion;
   std::unique_ptr<lidar::IcpMatcher> icp;
@@ -82,6 +81,7 @@ struct ParticleFilterTracker::Impl {
   };
   std::optional<Channel> channel;
   Eigen::Matrix3d motion_cov = Eigen::Matrix3d::Zero();  // the last step's motion noise, robot frame
+  Eigen::Matrix3d motion_rest_cov = Eigen::Matrix3d::Zero();  // its part that does not grow with the travel
   std::optional<core::Pose2D> motion_mean;  // the last step's mean motion, robot frame (Gaussian model only)
   bool filter_pose_proposed = false;  // this update's phase-filter pose went into the proposal
   bool filter_pose_agreed = false;    // this update's phase-filter pose passed the gate
@@ -466,17 +466,46 @@ struct ParticleFilterTracker::Impl {
   void step(const mrpt::obs::CObservation2DRangeScan* scan) {
     const std::function<core::Pose2D()> motion_draw = motion_sampler();
     if (channel) carry_channel(odometry_increment());
-    std::vector<core::Pose2D> from;  // each particle's pose before the motion (the optimal proposal's)
+    // The phase filter's pose, where it moves the particles, is decided
+    // before they are drawn: KLD then counts its bins on the draws the
+    // cloud keeps. The fine bins go with a phase filter that agrees with
+    // the cloud, which then holds its posterior (also where the weights
+    // take it, along the lidar's blind direction); a lost or disagreeing
+    // one leaves the cloud to the lidar and [filter]'s bins.
+    bool fine = false;
+    const std::optional<FilterProposal> proposal = filter_proposal(fine);
+    filter_pose_agreed = filter_pose_proposed = proposal.has_value();
+    std::normal_distribution<double> n01(0.0, 1.0);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    // `ancestor()` gives the pose a particle comes from (the motion model's
+    // step is drawn first, as MRPT's KLD branch does: the lidar-only stream
+    // stays as it was).
+    const auto move = [&](const auto& ancestor, mrpt::math::TPose2D& to, double& log_w) {
+      if (!proposal) {
+        const core::Pose2D step = motion_draw();
+        const core::Pose2D q = compose(ancestor(), step);
+        to = mrpt::math::TPose2D(q.x, q.y, q.yaw);
+        return;
+      }
+      const core::Pose2D from = ancestor();
+      const auto [q, lw] = proposal->draw.draw(compose(from, proposal->motion), in_map(proposal->noise, from.yaw),
+                                               Eigen::Vector3d(n01(rng), n01(rng), n01(rng)), u01(rng));
+      to = mrpt::math::TPose2D(q.x, q.y, q.yaw);
+      log_w += lw;
+    };
     if (o.adaptive) {
-      predict_kld(motion_draw, from);
+      predict_kld(move, fine ? fusion.fusion.proposal_kld_bin_xy : o.kld_bin_xy,
+                  fine ? fusion.fusion.proposal_kld_bin_yaw : o.kld_bin_yaw);
     } else {
       for (auto& p : pdf.m_particles) {
-        from.push_back({p.d.x, p.d.y, p.d.phi});
-        const core::Pose2D q = compose(from.back(), motion_draw());
-        p.d = mrpt::math::TPose2D(q.x, q.y, q.yaw);
+        const core::Pose2D from{p.d.x, p.d.y, p.d.phi};
+        move([&] { return from; }, p.d, p.log_w);
       }
     }
-    filter_pose_agreed = filter_pose_proposed = propose_from_filter(from);
+    if (proposal) {
+      ++fc.used;
+      rfid_agrees = true;
+    }
     if (scan)
       for (auto& p : pdf.m_particles)
         p.log_w += grid->computeObservationLikelihood(*scan, mrpt::poses::CPose3D(p.d.x, p.d.y, 0, p.d.phi, 0, 0));
@@ -513,6 +542,9 @@ struct ParticleFilterTracker::Impl {
       cov(1, 1) += time_var_xy;
       cov(2, 2) += time_var_yaw;
       motion_cov = cov;
+      motion_rest_cov = diagonal(o.motion_min_std_xy * o.motion_min_std_xy + time_var_xy,
+                                 o.motion_min_std_xy * o.motion_min_std_xy + time_var_xy,
+                                 o.motion_min_std_yaw * o.motion_min_std_yaw + time_var_yaw);
       motion_mean = core::Pose2D{g.mean.x(), g.mean.y(), g.mean.phi()};
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
       const Eigen::Matrix3d Z = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
@@ -568,28 +600,34 @@ struct ParticleFilterTracker::Impl {
   }
 
   // Fox's KLD sampling (MRPT's ADAPTIVE SAMPLE SIZE branch): particles drawn
-  // from the weights and moved, until the bins (kld_bin_xy, kld_bin_yaw)
-  // they occupy are covered to kld_epsilon with probability 1 - kld_delta.
-  void predict_kld(const std::function<core::Pose2D()>& motion_draw, std::vector<core::Pose2D>& from) {
+  // from the weights and moved by `move` (the motion model, or the phase
+  // filter's proposal, whose log-weight it adds), until the bins (bin_xy,
+  // bin_yaw) the moved ones occupy are covered to kld_epsilon with
+  // probability 1 - kld_delta.
+  template <class Move>
+  void predict_kld(const Move& move, double bin_xy, double bin_yaw) {
     std::vector<double> cumulative = weights();
     for (std::size_t i = 1; i < cumulative.size(); ++i) cumulative[i] += cumulative[i - 1];
     std::uniform_real_distribution<double> u01(0.0, cumulative.back());
     std::set<std::tuple<long, long, long>> bins;
     std::vector<mrpt::math::TPose2D> next;
+    std::vector<double> log_w;
     const double epsilon_1 = 0.5 / o.kld_epsilon, delta_1 = 1.0 - o.kld_delta;
     std::size_t wanted = o.min_particles;
     do {
-      const core::Pose2D step = motion_draw();
-      const auto& a = pdf.m_particles[pick(cumulative, u01(rng))].d;
-      from.push_back({a.x, a.y, a.phi});
-      const core::Pose2D q = compose(from.back(), step);
-      next.emplace_back(q.x, q.y, q.yaw);
-      if (bins.emplace(std::lround(q.x / kld_bin_xy), std::lround(q.y / kld_bin_xy), std::lround(q.yaw / kld_bin_yaw)).second &&
+      auto& q = next.emplace_back();
+      move(
+          [&] {
+            const auto& a = pdf.m_particles[pick(cumulative, u01(rng))].d;
+            return core::Pose2D{a.x, a.y, a.phi};
+          },
+          q, log_w.emplace_back(0.0));
+      if (bins.emplace(std::lround(q.x / bin_xy), std::lround(q.y / bin_xy), std::lround(q.phi / bin_yaw)).second &&
           bins.size() > 1)
         wanted = static_cast<std::size_t>(std::lround(epsilon_1 * mrpt::math::chi2inv(delta_1, static_cast<unsigned>(bins.size() - 1))));
     } while (next.size() < std::max<std::size_t>(wanted, o.min_particles) && next.size() < o.max_particles);
     pdf.m_particles.resize(next.size());
-    for (std::size_t i = 0; i < next.size(); ++i) pdf.m_particles[i].d = next[i], pdf.m_particles[i].log_w = 0;
+    for (std::size_t i = 0; i < next.size(); ++i) pdf.m_particles[i].d = next[i], pdf.m_particles[i].log_w = log_w[i];
   }
 
   // A fixed count's resampling by the configured scheme; the copies weigh alike.
@@ -693,50 +731,67 @@ struct ParticleFilterTracker::Impl {
   // the map as covariance Q) updated by the measurement (Kalman gain
   // K = Q (Q + R)^-1, covariance (I - K) Q), and weighed by the predictive
   // likelihood N(z; prior mean, Q + R), with the same heavy tail as the
-  // weights. Gated against the predicted cloud (whole pose, as always);
-  // beyond it, or along the lidar's blind direction, the pose takes the
-  // usual way (apply_pending). Returns whether it was taken here.
-  bool propose_from_filter(const std::vector<core::Pose2D>& from) {
+  // weights. Gated against the predicted cloud (whole pose, as always: the
+  // cloud moved by the prior's mean, its spread plus Q); beyond it, or
+  // along the lidar's blind direction, the pose takes the usual way
+  // (apply_pending). nullopt where it is not taken here.
+  struct FilterProposal {
+    OptimalPoseProposal draw;
+    core::Pose2D motion;    // the prior's mean motion, robot frame
+    Eigen::Matrix3d noise;  // and its noise Q, robot frame
+  };
+  // `agrees`: whether the phase filter's pose passed that gate, also where
+  // it is not taken here (along the lidar's blind direction).
+  std::optional<FilterProposal> filter_proposal(bool& agrees) {
     const auto& f = fusion.fusion;
-    if (f.rfid_proposal != "optimal" || f.filter_pose_at != "updates" || f.segment_information == "channel" || !phase ||
-        !phase->live() || !motion_mean || blind_axis || !initialized || from.size() != pdf.m_particles.size())
-      return false;
-    core::PoseMeasurement whole;
-    whole.pose = phase->pose();
-    whole.covariance = phase->covariance();
-    const Eigen::Matrix3d gated = whole.covariance * f.covariance_scale + floor_covariance();
-    const core::Pose2D m = mean();
-    const Eigen::Vector3d dm(m.x - whole.pose.x, m.y - whole.pose.y, core::wrap_to_pi(m.yaw - whole.pose.yaw));
-    if (!(dm.dot((covariance() + gated).ldlt().solve(dm)) <= f.gate_chi2)) return false;
-    core::PoseMeasurement w = whole;
-    w.covariance = gated;
+    agrees = false;
+    if (!f.optimal_proposal() || !phase || !phase->live() || !motion_mean || !initialized) return std::nullopt;
     // The increment is what the phase filter gained over its own
     // prediction; the prior it updates moves by that prediction too
     // (proposal_motion = filter) when it was marked at the last update,
     // where the particles come from.
     std::optional<std::pair<core::Pose2D, Eigen::Matrix3d>> own;
     if (f.proposal_motion == "filter" && phase_marked_t == odo_at_update_t) own = phase->motion_since_mark();
+    core::PoseMeasurement whole;
+    whole.pose = phase->pose();
+    whole.covariance = phase->covariance();
+    const Eigen::Matrix3d gated = whole.covariance * f.covariance_scale + floor_covariance();
+    agrees = predicted_chi2(whole.pose, own ? own->first : *motion_mean, own ? own->second : motion_cov, gated) <= f.gate_chi2;
+    if (!agrees || blind_axis) return std::nullopt;
+    core::PoseMeasurement w = whole;
+    w.covariance = gated;
     if (const auto increment = take_phase_increment(whole)) {
       w = *increment;
       w.covariance *= f.filter_covariance_scale;
     } else {
       own.reset();  // a whole pose: its prior is the cloud's own motion
     }
-    const OptimalPoseProposal proposal(w, f.gate_chi2, f.outlier_weight);
-    std::normal_distribution<double> n01(0.0, 1.0);
-    std::uniform_real_distribution<double> u01(0.0, 1.0);
-    for (std::size_t i = 0; i < from.size(); ++i) {
-      const auto [q, log_w] = proposal.draw(compose(from[i], own ? own->first : *motion_mean),
-                                            own ? in_map(own->second, from[i].yaw) : motion_cov_in_map(from[i].yaw),
-                                            Eigen::Vector3d(n01(rng), n01(rng), n01(rng)), u01(rng));
-      auto& p = pdf.m_particles[i];
-      p.d = mrpt::math::TPose2D(q.x, q.y, q.yaw);
-      p.log_w += log_w;
+    return FilterProposal{OptimalPoseProposal(w, f.gate_chi2, f.outlier_weight), own ? own->first : *motion_mean,
+                          own ? Eigen::Matrix3d(own->second + motion_rest_cov) : motion_cov};
+  }
+
+  // Mahalanobis^2 of `z` (covariance R) against the cloud as the step
+  // `motion` (noise Q, robot frame) will move it: the particles moved by its
+  // mean, their spread plus Q at the mean heading.
+  double predicted_chi2(const core::Pose2D& z, const core::Pose2D& motion, const Eigen::Matrix3d& Q,
+                        const Eigen::Matrix3d& R) const {
+    const std::vector<double> w = weights();
+    std::vector<core::Pose2D> moved;
+    moved.reserve(w.size());
+    double mx = 0, my = 0, sc = 0, ss = 0;
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      const auto& d = pdf.m_particles[i].d;
+      const core::Pose2D& q = moved.emplace_back(compose({d.x, d.y, d.phi}, motion));
+      mx += w[i] * q.x, my += w[i] * q.y, sc += w[i] * std::cos(q.yaw), ss += w[i] * std::sin(q.yaw);
     }
-    pdf.normalizeWeights();
-    ++fc.used;
-    rfid_agrees = true;
-    return true;
+    const core::Pose2D m{mx, my, std::atan2(ss, sc)};
+    Eigen::Matrix3d c = in_map(Q, m.yaw);
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      const Eigen::Vector3d d(moved[i].x - m.x, moved[i].y - m.y, core::wrap_to_pi(moved[i].yaw - m.yaw));
+      c += w[i] * d * d.transpose();
+    }
+    const Eigen::Vector3d d(m.x - z.x, m.y - z.y, core::wrap_to_pi(m.yaw - z.yaw));
+    return d.dot((c + R).ldlt().solve(d));
   }
 
   // The filter's estimate after an update, and (between_updates = filter)
@@ -917,22 +972,12 @@ ParticleFilterTracker::ParticleFilterTracker(std::string name, std::shared_ptr<c
   }
   m.o = o;
   m.start = start;
-  m.kld_bin_xy = o.kld_bin_xy;
-  m.kld_bin_yaw = o.kld_bin_yaw;
-  if (rfid && rfid->fusion.rfid_proposal == "optimal") {
-    // The cloud then holds the phase filter's posterior, a few millimetres
-    // and a degree wide: in [filter]'s 10 cm bins it is one bin, KLD keeps
-    // min_particles, and their resampling at every update walks the mean
-    // heading off what the increments say.
-    m.kld_bin_xy = rfid->fusion.proposal_kld_bin_xy;
-    m.kld_bin_yaw = rfid->fusion.proposal_kld_bin_yaw;
-  }
   m.rng.seed(o.seed_for(name_));
   m.grid = lidar::likelihood_grid(*grid);
   m.scan_map = std::make_unique<lidar::ScanMapAgreement>(*m.grid, o.lf_max_corr_distance);
   auto& lo = m.grid->likelihoodOptions;
   lo.likelihoodMethod = mrpt::maps::COccupancyGridMap2D::lmLikelihoodField_Thrun;
-  lo.LF_stdHit = static_cast<float>(o.lf_std_hit);
+  lo.LF_stdHit = static_cast<float>(rfid && rfid->fusion.scan_std_hit > 0 ? rfid->fusion.scan_std_hit : o.lf_std_hit);
   lo.LF_decimation = o.lf_decimation;
   lo.LF_maxCorrsDistance = static_cast<float>(o.lf_max_corr_distance);
   m.motion.modelSelection = o.motion_model == "thrun" ? mrpt::obs::CActionRobotMovement2D::mmThrun

@@ -42,6 +42,24 @@ TEST(TrackAgreement, AShiftedTrackHasItsShiftAsAConstantOffset) {
   EXPECT_NEAR(a->explained, 1.0, 1e-12);
 }
 
+// A track that gave no pose for 3 s (a lost span) covers no reference pose
+// inside it: 30 poses of 2.0-4.9 s are left out, however well the straight
+// line across the gap would agree.
+TEST(TrackAgreement, ATracksLostSpanCoversNoReferencePose) {
+  const auto ref = reference_path(80);
+  core::Trajectory gappy;
+  for (const auto& p : ref.poses())
+    if (p.t < 1.95 || p.t > 4.95) gappy.push_back(p);
+  const auto all = compare_with_references(gappy, ref, 0.25);
+  ASSERT_TRUE(all);
+  EXPECT_EQ(all->n, 80u);  // no gap rule: the line across counts
+  const auto a = compare_with_references(gappy, ref, 0.25, 10, 2.0);
+  ASSERT_TRUE(a);
+  EXPECT_EQ(a->n, 50u);
+  EXPECT_FALSE(a->disagrees);
+  EXPECT_FALSE(compare_with_references(gappy, ref, 0.25, 60, 2.0));  // 50 < 60 covered
+}
+
 // A track that agrees (1 cm wobble) for the first 20 reference poses, then
 // slips 0.6 m along the path and is never corrected: not a map in another
 // frame (the start agrees), a step at the 21st pose's time with the slip

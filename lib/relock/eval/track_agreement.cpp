@@ -48,10 +48,10 @@ const char* to_string(AgreementShape s) {
 
 std::optional<TrackAgreement> compare_with_references(const core::Trajectory& track,
                                                       const core::Trajectory& reference, double disagree_m,
-                                                      std::size_t min_poses) {
+                                                      std::size_t min_poses, double max_gap_s) {
   std::vector<double> t, dx, dy, dyaw, distance;
   for (const auto& r : reference.poses()) {
-    const auto p = track.interpolate(r.t);
+    const auto p = track.interpolate(r.t, max_gap_s);  // a track's lost span is no pose
     if (!p) continue;
     t.push_back(r.t);
     dx.push_back(p->x - r.pose.x);
@@ -103,12 +103,12 @@ std::optional<TrackAgreement> compare_with_references(const core::Trajectory& tr
 
 std::vector<std::pair<std::string, std::optional<TrackAgreement>>> diagnose_agreement(
     const std::vector<std::pair<std::string, const core::Trajectory*>>& tracks, const core::Trajectory& reference,
-    double disagree_m, std::size_t min_poses) {
+    double disagree_m, std::size_t min_poses, double max_gap_s) {
   std::vector<std::pair<std::string, std::optional<TrackAgreement>>> out;
   bool all_wander = true;
   std::size_t compared = 0;
   for (const auto& [name, track] : tracks) {
-    out.emplace_back(name, compare_with_references(*track, reference, disagree_m, min_poses));
+    out.emplace_back(name, compare_with_references(*track, reference, disagree_m, min_poses, max_gap_s));
     if (!out.back().second) continue;
     ++compared;
     all_wander = all_wander && out.back().second->shape == AgreementShape::kWandering;
@@ -122,8 +122,9 @@ std::vector<std::pair<std::string, std::optional<TrackAgreement>>> diagnose_agre
       if (!out[i].second || !out[j].second) continue;
       core::Trajectory at_references;
       for (const auto& r : reference.poses())
-        if (const auto p = tracks[j].second->interpolate(r.t)) at_references.push_back({r.t, *p});
-      const auto pair = compare_with_references(*tracks[i].second, at_references, disagree_m, min_poses);
+        if (const auto p = tracks[j].second->interpolate(r.t, max_gap_s)) at_references.push_back({r.t, *p});
+      const auto pair =
+          compare_with_references(*tracks[i].second, at_references, disagree_m, min_poses, max_gap_s);
       if (!pair || pair->disagrees) return out;
     }
   for (auto& [name, a] : out)

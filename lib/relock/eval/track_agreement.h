@@ -54,11 +54,13 @@ struct TrackAgreement {
   bool references_astray = false;
 };
 
-/// The track interpolated at each reference pose's time; nullopt when it
-/// covers fewer than `min_poses` of them.
+/// The track interpolated at each reference pose's time, never across a
+/// span of the track without a pose longer than `max_gap_s` (a lost track's
+/// gap is no pose, as in the scores); nullopt when it covers fewer than
+/// `min_poses` of them.
 std::optional<TrackAgreement> compare_with_references(const core::Trajectory& track,
                                                       const core::Trajectory& reference, double disagree_m,
-                                                      std::size_t min_poses = 10);
+                                                      std::size_t min_poses = 10, double max_gap_s = INFINITY);
 
 /// compare_with_references() for each named track, and then the tracks
 /// against each other at the reference poses' times: which one disagrees
@@ -68,6 +70,6 @@ std::optional<TrackAgreement> compare_with_references(const core::Trajectory& tr
 /// covering too few reference poses; the result in the order given.
 std::vector<std::pair<std::string, std::optional<TrackAgreement>>> diagnose_agreement(
     const std::vector<std::pair<std::string, const core::Trajectory*>>& tracks, const core::Trajectory& reference,
-    double disagree_m, std::size_t min_poses = 10);
+    double disagree_m, std::size_t min_poses = 10, double max_gap_s = INFINITY);
 
 }  // namespace relock::eval

@@ -909,7 +909,7 @@ std::optional<double> per_segment_fit_ms(const Trackers& trackers) {
 // RFID tracker's accepted segments): no ground truth needed, so a map in
 // another frame than the tag survey, a track that slipped once, a lost
 // track and an RFID tracker astray are told apart on real recordings too.
-Json agreement_json(const Trackers& trackers, double disagree_m, double first_t,
+Json agreement_json(const Trackers& trackers, double disagree_m, double gap_s, double first_t,
                     const std::function<void(const std::string&)>& warn) {
   if (!trackers.rfid) return nullptr;
   Json out = Json::object();
@@ -919,7 +919,7 @@ Json agreement_json(const Trackers& trackers, double disagree_m, double first_t,
   std::vector<std::pair<std::string, const core::Trajectory*>> tracks;
   for (const char* name : {"lidar", "fused"})
     if (const tracking::Tracker* tr = trackers.find(name)) tracks.emplace_back(name, &tr->trajectory());
-  const auto verdicts = eval::diagnose_agreement(tracks, reference, disagree_m);
+  const auto verdicts = eval::diagnose_agreement(tracks, reference, disagree_m, 10, gap_s);
   const double t0 = std::isfinite(first_t) ? first_t : reference.empty() ? 0.0 : reference.start_time();
   std::vector<std::string> astray;
   for (const auto& [name, a] : verdicts) {
@@ -1139,7 +1139,7 @@ void run(const RunOptions& o, const std::string& out_dir, const RunCallbacks& cb
   summary["tags"] = tags;
   summary["timing"] = timing;
   summary["recording"] = recording_json(rec);
-  summary["agreement"] = agreement_json(trackers, o.trackers.map_agreement_m, rec.first_t, warn);
+  summary["agreement"] = agreement_json(trackers, o.trackers.map_agreement_m, o.input.sensor_gap_s, rec.first_t, warn);
   write_file_atomically((tmp / "summary.json").string(), [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
   write_file_atomically((tmp / "metrics.csv").string(), [&](std::ostream& out) { out << scores.metrics_csv; });
   o.save((tmp / "config.ini").string());

@@ -57,6 +57,7 @@ void PhaseFilter::drop_stale(double t) {
 }
 
 bool PhaseFilter::update(const PhaseObservation& r, bool measured, double gate_chi2) {
+  last_nis_ = 0.0;  // an unmeasured update tests nothing
   const double c = std::cos(pose_.yaw), s = std::sin(pose_.yaw);
   const Eigen::Vector2d ant(pose_.x + c * r.lever.x() - s * r.lever.y(), pose_.y + s * r.lever.x() + c * r.lever.y());
   const Eigen::Vector3d d(ant.x() - r.tag_position.x(), ant.y() - r.tag_position.y(), r.antenna_z - r.tag_position.z());
@@ -88,7 +89,6 @@ bool PhaseFilter::update(const PhaseObservation& r, bool measured, double gate_c
     P_.block(0, n, n, 1) = cross.transpose();
     P_(n, n) = (H * P_.topLeftCorner<3, 3>() * H.transpose())(0, 0) + r.variance;
     pieces_[key] = {n, r.t, ant, r.phase - r.wavenumber * range};
-    last_nis_ = 0.0;
     return true;
   }
   Piece& p = it->second;

@@ -74,7 +74,7 @@ class PhaseFilter {
   const core::Pose2D& pose() const { return pose_; }
   Eigen::Matrix3d covariance() const { return P_.topLeftCorner<3, 3>(); }
   std::size_t pieces() const { return pieces_.size(); }
-  /// The last update's innovation squared over its variance (0 for a piece's first read).
+  /// The last update's innovation squared over its variance (0 for a piece's first read or an unmeasured update).
   double last_nis() const { return last_nis_; }
 
  private:

@@ -118,6 +118,9 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
     doubts_ = 0;
     verdicts_.clear();
     checking_ = false;
+    // The lost filter's innovations must not judge the first estimate after.
+    nis_sum_ = 0.0;
+    nis_reads_ = 0;
     ++starts_;
   };
   suspects_ = false;
@@ -214,11 +217,13 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
     // multipath and contradicts a filter whose reads agree with it (lab_o at
     // rho 0.99: mean 0.04-1.4 at those estimates), while after a slip or a
     // kidnap the reads contradict the filter too (lab_kidnap: 0.8-3.2).
-    const double nis = nis_reads_ > 0 ? nis_sum_ / static_cast<double>(nis_reads_) : 0.0;
+    // No read measured since the previous estimate (each opened a new
+    // piece) is no evidence for the filter: the contradiction counts.
+    const bool reads_agree =
+        nis_reads_ > 0 && nis_sum_ / static_cast<double>(nis_reads_) < window_.filter_restart_nis;
     nis_sum_ = 0.0;
     nis_reads_ = 0;
-    if (d.dot((filter_.covariance() + estimator.covariance()).ldlt().solve(d)) <= segment_.gate_chi2 ||
-        nis < window_.filter_restart_nis) {
+    if (d.dot((filter_.covariance() + estimator.covariance()).ldlt().solve(d)) <= segment_.gate_chi2 || reads_agree) {
       if (doubts_ > 0) --doubts_;
     } else if (++doubts_ >= segment_.lost_after) {
       restart();

@@ -45,7 +45,8 @@ struct SegmentOptions {
   // corridor_long's fused track at a quarter of the read rate goes 42.7 ->
   // 2.6 cm and at twice the speed 6.9 -> 1.5 cm, warehouse_crowd's 2.1 ->
   // 1.7 cm, but with half the references corridor_long's RFID-only heading
-  // is 1.2 deg worse (docs/BENCHMARKS.md, session 9).
+  // is 1.2 deg worse and warehouse_crowd's fused track at twice the speed
+  // and a quarter of the rate 0.5 cm worse (docs/BENCHMARKS.md, session 9).
   double min_information = 0.0;
   unsigned min_tags = 2;          // reference tags in the window
   double max_residual = 0.6;      // rad, RMS; above: rejected

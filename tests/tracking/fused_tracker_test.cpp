@@ -516,6 +516,31 @@ TEST(FusedTracker, CorrelatedSegmentPosesAreNotCountedTwiceOnTheDemo) {
 // in a long aisle: the lidar alone loses the aisle (measured 5.8-12.4 m
 // RMSE over 10 seeds); with the tags the track stays within a few
 // centimetres (fused 1.7-2.9 cm, RFID-only ~2.3 cm RMSE on this site).
+// warehouse_crowd: the phase filter is lost in the aisles without
+// references (RFID-only 1.4 m ATE RMSE), uncertain there (position std
+// 0.6 m), and its corrections jump between two scans (1.9 m at worst). With
+// between_updates = filter the fused track follows its motion only while it
+// is sharp: then as good as with the odometry between updates (here,
+// the robot's noise, filter seed 1: 1.42 cm ATE RMSE with the odometry,
+// 3.09 cm when the uncertain filter's motion was followed too). The bound:
+// the 10 % the filters' draws move a track by.
+TEST(FusedTracker, BetweenUpdatesALostPhaseFiltersJumpsAreNotFollowed) {
+  const Recording& r = bundled("warehouse_crowd");
+  const auto start = r.truth.poses().front().pose;
+  FusionOptions follow;
+  follow.between_updates = "filter";
+  ParticleFilterTracker by_odometry("fused", r.grid, robot_filter(), start, RfidFusion{r.tags, r.mounts, {}, {}});
+  ParticleFilterTracker by_filter("fused", r.grid, robot_filter(), start, RfidFusion{r.tags, r.mounts, {}, follow});
+  for (const auto& e : r.events) {
+    by_odometry.process(e);
+    by_filter.process(e);
+  }
+  const auto odo = eval::trajectory_errors(by_odometry.trajectory(), r.truth);
+  const auto fil = eval::trajectory_errors(by_filter.trajectory(), r.truth);
+  ASSERT_TRUE(odo && fil);
+  EXPECT_LE(fil->ate_rmse, 1.1 * odo->ate_rmse) << "odometry between updates " << odo->ate_rmse;
+}
+
 TEST(FusedTracker, ACrowdAndALidarOutageAreBridgedByTheTags) {
   const std::string src = RELOCK_SOURCE_DIR;
   const Recording r = test::load_recording(src + "/rawlogs/warehouse_blind", src + "/maps/warehouse_symmetric.gridmap.gz");

@@ -72,11 +72,14 @@ struct FusionOptions {
   double proposal_kld_bin_yaw = 0.5 * M_PI / 180;
   // Between two updates the track follows "odometry", or the phase
   // filter's "filter" motion (rfid_source = filter; its reads correct each
-  // odometry sample). Not the default: where the phase filter is lost
-  // (warehouse_crowd's aisles without references) its corrections jump
-  // between two scans, to 1.9 m, and the track with them (bundled
-  // warehouse_crowd 3.42 cm ATE RMSE against 1.34 with the odometry;
-  // docs/BENCHMARKS.md "Session 9").
+  // odometry sample) while the phase filter is sharp (position std within
+  // inject_max_std): where it is lost (warehouse_crowd's aisles without
+  // references) its corrections jump between two scans, to 1.9 m, and the
+  // track followed them (bundled warehouse_crowd 3.42 cm ATE RMSE against
+  // 1.34 with the odometry, 1.22 with the sharpness rule). Not the default:
+  // the fused tracks are then better or equal, but the targets from them
+  // on warehouse_blind and warehouse_symmetric 0.2-0.3 cm worse
+  // (docs/BENCHMARKS.md "Session 9").
   std::string between_updates = "odometry";
   double unmeasured_std_xy = 1.0;  // m: an increment's std where the segment added nothing
   double unmeasured_std_yaw = 30.0 * M_PI / 180;

@@ -806,11 +806,23 @@ struct ParticleFilterTracker::Impl {
       phase_at_update = std::make_pair(phase->pose(), phase->starts());
   }
 
+  // The phase filter sharp: its position std at most [fusion]
+  // inject_max_std, what makes an RFID pose sharp.
+  bool phase_sharp() const {
+    const double sharp = fusion.fusion.inject_max_std * fusion.fusion.inject_max_std;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> xy(phase->covariance().topLeftCorner<2, 2>());
+    return xy.eigenvalues().maxCoeff() <= sharp;
+  }
+
   // The track between updates: the estimate moved by the odometry since,
   // or (between_updates = filter) by the phase filter's own motion since,
   // which its reads correct sample by sample while the odometry drifts.
+  // Only while the phase filter is sharp: an uncertain one corrects its own
+  // position between two scans, which is no motion (warehouse_crowd's
+  // aisles without references: 0.15 m in 0.05 s at a std of 0.6 m, 1.9 m
+  // at worst), and the cloud knows its position better.
   core::Pose2D between_updates() const {
-    if (phase_at_update && phase->live() && phase->starts() == phase_at_update->second)
+    if (phase_at_update && phase->live() && phase->starts() == phase_at_update->second && phase_sharp())
       return compose(estimate, relative(phase->pose(), phase_at_update->first));
     return compose(estimate, relative(*odo_now, *odo_at_update));
   }

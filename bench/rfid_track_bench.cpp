@@ -86,20 +86,24 @@ double mean(const std::vector<double>& v) {
   return v.empty() ? NAN : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
 }
 
-// The travel along the true path until t; a lift (core::is_relocation) is
-// none, as eval::trajectory_errors counts the 1 m.
+// The travel along the true path until t, as eval::trajectory_errors
+// counts the 1 m (eval::travel_between: a lift is none).
 double travel_at(const core::Trajectory& truth, double t) {
   double s = 0;
   const auto& p = truth.poses();
-  for (std::size_t i = 1; i < p.size() && p[i].t <= t; ++i)
-    if (!core::is_relocation(p[i - 1], p[i])) s += std::hypot(p[i].pose.x - p[i - 1].pose.x, p[i].pose.y - p[i - 1].pose.y);
+  for (std::size_t i = 1; i < p.size() && p[i].t <= t; ++i) s += eval::travel_between(p[i - 1], p[i]);
   return s;
 }
 
 // The first time the true path has been travelled `s` metres (NAN: never).
+// The travel only grows, so "travelled >= s at t" is "t >= this time".
 double time_at_travel(const core::Trajectory& truth, double s) {
-  for (const auto& p : truth.poses())
-    if (travel_at(truth, p.t) >= s) return p.t;
+  const auto& p = truth.poses();
+  double travelled = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (i > 0) travelled += eval::travel_between(p[i - 1], p[i]);
+    if (travelled >= s) return p[i].t;
+  }
   return NAN;
 }
 
@@ -318,6 +322,7 @@ int run(int argc, char** argv) {
     const sim::Scenario s = sim::Scenario::load(scenario_path, args);
     const auto out = sim::simulate(s, dir);
     const auto truth = io::read_tum(out.ground_truth);
+    const double after_1m_t = time_at_travel(truth, 1.0);  // the truth has travelled 1 m from here on (NAN: never)
     const auto tags = io::read_tags_csv(out.tags);
     const auto mounts = io::read_antennas_ini(out.antennas);
     std::optional<core::Pose2D> start;
@@ -476,7 +481,7 @@ int run(int argc, char** argv) {
       double sy = 0, sxy = 0;
       std::size_t n = 0;
       for (std::size_t i = 0; i < P.size(); ++i)
-        if (travel_at(truth, truth.poses()[i].t) >= 1.0) sy += P[i](2, 2), sxy += P[i](0, 0) + P[i](1, 1), ++n;
+        if (truth.poses()[i].t >= after_1m_t) sy += P[i](2, 2), sxy += P[i](0, 0) + P[i](1, 1), ++n;
       bound_yaw.push_back(n ? std::sqrt(sy / n) * 180 / M_PI : NAN);
       bound_xy.push_back(n ? std::sqrt(sxy / n) : NAN);
       std::printf("        causal bound after 1 m (phase std %.3f rad, white): yaw %.2f deg, position %.2f cm (RMS std); "
@@ -490,7 +495,7 @@ int run(int argc, char** argv) {
       for (std::size_t i = 0; i < poses.size() && i < cov.size(); ++i) {
         const double t = poses[i].t;
         const auto g = truth.interpolate(t);
-        if (!g || !cov[i].allFinite() || travel_at(truth, t) < 1.0) continue;
+        if (!g || !cov[i].allFinite() || !(t >= after_1m_t)) continue;
         // The robot's motion at t: over the truth's samples around it.
         const auto g0 = truth.interpolate(t - 0.25), g1 = truth.interpolate(t + 0.25);
         const bool in_place = g0 && g1 && std::hypot(g1->x - g0->x, g1->y - g0->y) < 0.01 &&
@@ -522,7 +527,7 @@ int run(int argc, char** argv) {
         if (est.accepted && !est.global) seg_t.push_back(est.t);
       for (const auto& p : rfid.causal_trajectory().poses()) {
         const auto tp = truth.interpolate(p.t);
-        if (!tp || travel_at(truth, p.t) < 1.0) continue;
+        if (!tp || !(p.t >= after_1m_t)) continue;
         all.add(p.pose, *tp);
         const auto next = std::upper_bound(seg_t.begin(), seg_t.end(), p.t - 1e-9);
         if (next == seg_t.begin() || next == seg_t.end()) continue;
@@ -530,12 +535,12 @@ int run(int argc, char** argv) {
         by_phase[std::min(kPhases - 1, static_cast<int>(phase * kPhases))].add(p.pose, *tp);
       }
       for (const auto& est : rfid.estimates())
-        if (est.accepted && !est.global && travel_at(truth, est.t) >= 1.0)
+        if (est.accepted && !est.global && est.t >= after_1m_t)
           if (const auto tp = truth.interpolate(est.t)) segments.add(est.pose, *tp);
       all.print("causal track after 1 m");
       ErrorStats smoothed;
       for (const auto& p : rfid.smoothed_trajectory().poses())
-        if (const auto tp = truth.interpolate(p.t); tp && travel_at(truth, p.t) >= 1.0) smoothed.add(p.pose, *tp);
+        if (const auto tp = truth.interpolate(p.t); tp && p.t >= after_1m_t) smoothed.add(p.pose, *tp);
       smoothed.print("smoothed track");
       for (int k = 0; k < kPhases; ++k) {
         char what[64];
@@ -547,7 +552,7 @@ int run(int argc, char** argv) {
         double sx = 0, sy = 0;
         std::size_t n = 0;
         for (const auto& est : rfid.estimates())
-          if (est.accepted && !est.global && travel_at(truth, est.t) >= 1.0)
+          if (est.accepted && !est.global && est.t >= after_1m_t)
             sx += est.covariance(2, 2), sy += est.covariance(0, 0) + est.covariance(1, 1), ++n;
         // What the estimates claim (the RMS of their covariance): against the spread above, whether the
         // error is what the data allow or a modelling error the covariance does not know of.
@@ -585,7 +590,7 @@ int run(int argc, char** argv) {
         break;
       }
     if (std::isfinite(fat) && !rfid.trajectory().empty()) {
-      fe = error_at(rfid.trajectory(), truth, time_at_travel(truth, 1.0), gap_s);
+      fe = error_at(rfid.trajectory(), truth, after_1m_t, gap_s);
       if (std::isfinite(fe)) {
         ++fixes;
         if (fe < 0.3) ++fixes_ok; else ++wrong;

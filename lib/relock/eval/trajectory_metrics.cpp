@@ -8,13 +8,9 @@
 
 namespace relock::eval {
 
-namespace {
-
 double travel_between(const core::TimedPose2D& a, const core::TimedPose2D& b) {
   return core::is_relocation(a, b) ? 0.0 : std::hypot(b.pose.x - a.pose.x, b.pose.y - a.pose.y);
 }
-
-}  // namespace
 
 std::vector<std::pair<double, double>> error_along_path(const core::Trajectory& est, const core::Trajectory& truth,
                                                         double max_gap_s) {

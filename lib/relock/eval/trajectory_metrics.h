@@ -24,6 +24,11 @@ struct TrajectoryErrors {
   std::size_t samples = 0;
 };
 
+/// The travel from truth pose `a` to the next, `b`, as the 1 m and the
+/// error-against-distance plots count it: a relocation step
+/// (core::is_relocation: a lift) is none.
+double travel_between(const core::TimedPose2D& a, const core::TimedPose2D& b);
+
 /// Position error at every ground-truth pose the estimate covers (as
 /// trajectory_errors counts it), against the distance travelled along the
 /// truth until then: (travel m, error m). A relocation step of the truth

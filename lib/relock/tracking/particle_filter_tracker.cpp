@@ -397,15 +397,7 @@ struct ParticleFilterTracker::Impl {
     F(0, 2) = -(to.y - from.y);
     F(1, 2) = to.x - from.x;
     channel->pose = to;
-    channel->covariance = F * channel->covariance * F.transpose() + motion_cov_in_map(from.yaw);
-  }
-
-  // The last step's motion noise (robot frame) for a robot heading `yaw`.
-  Eigen::Matrix3d motion_cov_in_map(double yaw) const { return in_map(motion_cov, yaw); }
-
-  // A covariance in the frame of a robot heading `yaw`, in the map's.
-  static Eigen::Matrix3d in_map(const Eigen::Matrix3d& robot_frame, double yaw) {
-    return core::rotate_covariance(robot_frame, yaw);
+    channel->covariance = F * channel->covariance * F.transpose() + core::rotate_covariance(motion_cov, from.yaw);
   }
 
   // The odometry's motion since the last update, in the robot's frame then.
@@ -488,7 +480,7 @@ struct ParticleFilterTracker::Impl {
         return;
       }
       const core::Pose2D from = ancestor();
-      const auto [q, lw] = proposal->draw.draw(compose(from, proposal->motion), in_map(proposal->noise, from.yaw),
+      const auto [q, lw] = proposal->draw.draw(compose(from, proposal->motion), core::rotate_covariance(proposal->noise, from.yaw),
                                                Eigen::Vector3d(n01(rng), n01(rng), n01(rng)), u01(rng));
       to = mrpt::math::TPose2D(q.x, q.y, q.yaw);
       log_w += lw;
@@ -785,7 +777,7 @@ struct ParticleFilterTracker::Impl {
       mx += w[i] * q.x, my += w[i] * q.y, sc += w[i] * std::cos(q.yaw), ss += w[i] * std::sin(q.yaw);
     }
     const core::Pose2D m{mx, my, std::atan2(ss, sc)};
-    Eigen::Matrix3d c = in_map(Q, m.yaw);
+    Eigen::Matrix3d c = core::rotate_covariance(Q, m.yaw);
     for (std::size_t i = 0; i < w.size(); ++i) {
       const Eigen::Vector3d d(moved[i].x - m.x, moved[i].y - m.y, core::wrap_to_pi(moved[i].yaw - m.yaw));
       c += w[i] * d * d.transpose();

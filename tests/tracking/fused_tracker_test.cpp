@@ -527,10 +527,12 @@ TEST(FusedTracker, CorrelatedSegmentPosesAreNotCountedTwiceOnTheDemo) {
 TEST(FusedTracker, BetweenUpdatesALostPhaseFiltersJumpsAreNotFollowed) {
   const Recording& r = bundled("warehouse_crowd");
   const auto start = r.truth.poses().front().pose;
+  const RfidTrackingOptions ro;
+  const FusionOptions by_default;
   FusionOptions follow;
   follow.between_updates = "filter";
-  ParticleFilterTracker by_odometry("fused", r.grid, robot_filter(), start, RfidFusion{r.tags, r.mounts, {}, {}});
-  ParticleFilterTracker by_filter("fused", r.grid, robot_filter(), start, RfidFusion{r.tags, r.mounts, {}, follow});
+  ParticleFilterTracker by_odometry("fused", r.grid, robot_filter(), start, RfidFusion{r.tags, r.mounts, ro, by_default});
+  ParticleFilterTracker by_filter("fused", r.grid, robot_filter(), start, RfidFusion{r.tags, r.mounts, ro, follow});
   for (const auto& e : r.events) {
     by_odometry.process(e);
     by_filter.process(e);

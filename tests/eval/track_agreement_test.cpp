@@ -157,6 +157,44 @@ TEST(TrackAgreement, TheTrackThatDisagreesWithTheOthers) {
   }
 }
 
+// A map rotated against the tag survey: the track is the references turned
+// by 20 deg about the path's middle (1.2, 1) (headings too), shifted 0.3 m
+// along it, with a 1 cm wobble. The offsets change along the 2.45 m path
+// (up to 0.42 m across it at the ends), so no single offset explains them
+// (their spread exceeds half the median offset), but one rotation does: a
+// frame, with the rotation recovered. With the positions alone rotated and
+// the headings not, the same differences are no rigid frame.
+TEST(TrackAgreement, ARotatedMapIsAFrameWithItsRotation) {
+  const auto ref = reference_path(50);
+  const double angle = 20.0 * M_PI / 180.0, c = std::cos(angle), s = std::sin(angle);
+  auto rotated = [&](double heading_turn) {
+    core::Trajectory t;
+    int sign = 1;
+    for (const auto& p : ref.poses()) {
+      const double x = p.pose.x - 1.2, y = p.pose.y - 1.0;
+      t.push_back({p.t, {1.2 + c * x - s * y + 0.3, 1.0 + s * x + c * y + 0.01 * sign, p.pose.yaw + heading_turn}});
+      sign = -sign;
+    }
+    return t;
+  };
+  const auto a = compare_with_references(rotated(angle), ref, 0.25);
+  ASSERT_TRUE(a);
+  EXPECT_TRUE(a->disagrees);
+  EXPECT_GT(a->spread, 0.5 * std::hypot(a->offset_x, a->offset_y));  // no constant offset
+  EXPECT_EQ(a->shape, AgreementShape::kFrame);
+  EXPECT_TRUE(a->constant_offset);
+  // The wobble alternates about the rotated line: it tilts the fit by less
+  // than its own size over the path's half length (0.01 m over 1.2 m).
+  EXPECT_NEAR(a->frame_rotation, angle, 0.01 / 1.2);
+  EXPECT_LE(a->frame_residual, 0.01 + 1e-3);
+  EXPECT_NEAR(a->yaw_offset, angle, 1e-9);
+
+  const auto positions_only = compare_with_references(rotated(0.0), ref, 0.25);
+  ASSERT_TRUE(positions_only);
+  EXPECT_EQ(positions_only->shape, AgreementShape::kWandering);
+  EXPECT_NEAR(positions_only->frame_rotation, angle, 0.01 / 1.2);  // fitted, but the headings do not turn
+}
+
 TEST(TrackAgreement, TooFewCoveredReferencePosesGiveNoVerdict) {
   const auto ref = reference_path(50);
   core::Trajectory short_track;

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 #include "relock/eval/statistics.h"
 
 namespace relock::eval {
@@ -33,6 +35,46 @@ constexpr double kFromStartShare = 0.1;
 // The two-part split (agreeing, then not) fits a step when it explains this
 // share of the poses: three in four, room for a few wrong segment poses.
 constexpr double kStepExplained = 0.75;
+// A rotated frame turns the headings by its rotation: the median heading
+// difference must match it within this (the segment poses' heading error is
+// a few degrees each, their median's far less).
+constexpr double kFrameYawTolerance = 5.0 * M_PI / 180.0;
+
+struct RigidFit {
+  double rotation = 0, residual = 0;
+};
+
+// Least squares rotation and translation taking the points a onto b (2-D
+// Procrustes about the centroids), refitted once without the tenth of the
+// pairs farthest apart after the first fit (a few wrong segment poses must
+// not turn the frame); the residual is the median distance after the fit.
+RigidFit fit_rigid(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
+  std::vector<char> use(a.size(), 1);
+  RigidFit fit;
+  std::vector<double> residuals(a.size());
+  for (int pass = 0; pass < 2; ++pass) {
+    Eigen::Vector2d ca = Eigen::Vector2d::Zero(), cb = Eigen::Vector2d::Zero();
+    double n = 0;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      if (use[i]) ca += a[i], cb += b[i], n += 1;
+    ca /= n;
+    cb /= n;
+    double dot = 0, cross = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      if (!use[i]) continue;
+      const Eigen::Vector2d p = a[i] - ca, q = b[i] - cb;
+      dot += p.dot(q);
+      cross += p.x() * q.y() - p.y() * q.x();
+    }
+    fit.rotation = std::atan2(cross, dot);
+    const Eigen::Rotation2Dd r(fit.rotation);
+    for (std::size_t i = 0; i < a.size(); ++i) residuals[i] = (r * (a[i] - ca) + cb - b[i]).norm();
+    const double cut = percentile(residuals, 0.9);
+    for (std::size_t i = 0; i < a.size(); ++i) use[i] = residuals[i] <= cut;
+  }
+  fit.residual = percentile(residuals, 0.5);
+  return fit;
+}
 
 }  // namespace
 
@@ -50,10 +92,13 @@ std::optional<TrackAgreement> compare_with_references(const core::Trajectory& tr
                                                       const core::Trajectory& reference, double disagree_m,
                                                       std::size_t min_poses, double max_gap_s) {
   std::vector<double> t, dx, dy, dyaw, distance;
+  std::vector<Eigen::Vector2d> at_reference, at_track;
   for (const auto& r : reference.poses()) {
     const auto p = track.interpolate(r.t, max_gap_s);  // a track's lost span is no pose
     if (!p) continue;
     t.push_back(r.t);
+    at_reference.emplace_back(r.pose.x, r.pose.y);
+    at_track.emplace_back(p->x, p->y);
     dx.push_back(p->x - r.pose.x);
     dy.push_back(p->y - r.pose.y);
     dyaw.push_back(core::wrap_to_pi(p->yaw - r.pose.yaw));
@@ -94,7 +139,14 @@ std::optional<TrackAgreement> compare_with_references(const core::Trajectory& tr
   a.late_spread = late.spread;
   const bool constant = late.spread < 0.5 * std::hypot(late.x, late.y);
   if (!from_start && best_k < n) a.onset_t = t[best_k];
-  if (from_start && constant) a.shape = AgreementShape::kFrame;
+  bool rotated = false;
+  if (from_start) {
+    const RigidFit rigid = fit_rigid(at_reference, at_track);
+    a.frame_rotation = rigid.rotation;
+    a.frame_residual = rigid.residual;
+    rotated = rigid.residual < tol && std::abs(core::wrap_to_pi(a.yaw_offset - rigid.rotation)) <= kFrameYawTolerance;
+  }
+  if (from_start && (constant || rotated)) a.shape = AgreementShape::kFrame;
   else if (!from_start && constant && a.explained >= kStepExplained) a.shape = AgreementShape::kStep;
   else a.shape = AgreementShape::kWandering;
   a.constant_offset = a.shape == AgreementShape::kFrame;

@@ -12,8 +12,9 @@ namespace relock::eval {
 
 /// What the differences between a track and the reference poses look like
 /// along the path, the evidence of who is wrong:
-/// * kFrame: one offset from the first pose to the last, the map in another
-///   frame than the tag survey (a map shifted);
+/// * kFrame: one rigid motion from the first pose to the last, the map in
+///   another frame than the tag survey (a map shifted, or rotated: then the
+///   headings differ by the rotation too);
 /// * kStep: agreeing at first, then from `onset_t` on at one offset: the
 ///   track moved off once (a slip or a jump it could not see, along a
 ///   corridor whose scans look alike) and was never corrected;
@@ -34,9 +35,18 @@ struct TrackAgreement {
   double spread = 0;                 // m: median distance of the differences from the median offset
   /// The median distance exceeds the threshold given to compare_with_references().
   bool disagrees = false;
-  /// Disagreeing by an offset the whole path shares, from its first pose
-  /// (shape kFrame): a frame problem (map against survey), not a lost track.
+  /// Disagreeing by an offset (or a rotation) the whole path shares, from
+  /// its first pose (shape kFrame): a frame problem (map against survey),
+  /// not a lost track. Kept beside `shape` for the summary's readers.
   bool constant_offset = false;
+  /// For a track off from its first pose: the rigid motion (rotation about
+  /// the reference poses' centroid, least squares over the positions, the
+  /// worst tenth left out) that best takes the reference poses onto the
+  /// track, and the median distance left after it. A rotated map is kFrame
+  /// when that residual is within half the threshold and the headings
+  /// differ by the same rotation. NAN where not fitted.
+  double frame_rotation = NAN;  // rad
+  double frame_residual = NAN;  // m
   AgreementShape shape = AgreementShape::kAgrees;
   /// The best split of the path into a first part that agrees (within half
   /// the threshold) and a second that does not: the time of the first

@@ -941,6 +941,8 @@ Json agreement_json(const Trackers& trackers, double disagree_m, double gap_s, d
     j["late_spread_m"] = a->late_spread;
     j["explained"] = a->explained;
     j["references_astray"] = a->references_astray;
+    j["frame_rotation_deg"] = number(a->frame_rotation * 180.0 / M_PI);
+    j["frame_residual_m"] = number(a->frame_residual);
     out[name] = j;
     if (!a->disagrees) continue;
     if (a->references_astray) {
@@ -951,10 +953,16 @@ Json agreement_json(const Trackers& trackers, double disagree_m, double gap_s, d
     w << std::fixed << std::setprecision(2) << name << " track and the RFID segment poses disagree: ";
     switch (a->shape) {
       case eval::AgreementShape::kFrame:
-        w << "offset (" << a->offset_x << ", " << a->offset_y << ") m, " << std::setprecision(1)
-          << a->yaw_offset * 180.0 / M_PI << " deg from the first pose on, the same along the path (spread "
-          << std::setprecision(2) << a->spread
-          << " m): a map in another frame than the tag survey, or a track held on a look-alike place from the start?";
+        if (a->constant_offset)
+          w << "offset (" << a->offset_x << ", " << a->offset_y << ") m, " << std::setprecision(1)
+            << a->yaw_offset * 180.0 / M_PI << " deg from the first pose on, the same along the path (spread "
+            << std::setprecision(2) << a->spread << " m)";
+        else
+          w << "rotated by " << std::setprecision(1) << a->frame_rotation * 180.0 / M_PI
+            << " deg (headings " << a->yaw_offset * 180.0 / M_PI << " deg) from the first pose on, median offset ("
+            << std::setprecision(2) << a->offset_x << ", " << a->offset_y << ") m, " << a->frame_residual
+            << " m left after the rotation";
+        w << ": a map in another frame than the tag survey, or a track held on a look-alike place from the start?";
         break;
       case eval::AgreementShape::kStep:
         w << "agreeing until " << std::setprecision(1) << a->onset_t - t0 << " s after the start, then off by ("

@@ -83,30 +83,35 @@ double window_cost(const WindowProblem& pb, const std::vector<core::Pose2D>& x, 
   return f + r0.dot(pb.prior_information * r0);
 }
 
+void propagate_odometry_step(Eigen::Matrix3d& P, const core::Pose2D& from, const core::Pose2D& to, double travel,
+                             const OdometryNoise& noise) {
+  // First-order propagation of the pose error e = (dx, dy, dyaw) in the
+  // frame `from` and `to` are given in: e' = F e + G n, n the step's own
+  // error in the frame of the pose it starts from.
+  const core::Pose2D step = core::relative(to, from);
+  const double d = std::max(travel, 0.0);
+  // The step is taken along its mid heading (core::integrate_wheels), so
+  // its heading error also turns it sideways by half its length, to the
+  // other side when it reverses.
+  const double half = 0.5 * std::copysign(std::hypot(step.x, step.y), step.x);
+  const double qs = noise.along * noise.along * d, qy = noise.yaw * noise.yaw * d, ql = noise.lateral * noise.lateral * d;
+  Eigen::Matrix3d Q;
+  Q << qs, 0, 0, 0, half * half * qy + ql, half * qy, 0, half * qy, qy;
+  const double c = std::cos(from.yaw), s = std::sin(from.yaw);
+  Eigen::Matrix3d F, G;
+  F << 1, 0, -(to.y - from.y), 0, 1, to.x - from.x, 0, 0, 1;
+  G << c, -s, 0, s, c, 0, 0, 0, 1;
+  P = F * P * F.transpose() + G * Q * G.transpose();
+}
+
 Eigen::Matrix3d odometry_increment_covariance(const std::vector<core::Pose2D>& path, const std::vector<double>& travel,
                                               const OdometryNoise& noise) {
-  // First-order propagation of the pose error e = (dx, dy, dyaw) in
-  // path[0]'s frame: e_k = F e_{k-1} + G n_k, n_k the step's own error in
-  // the frame of the pose it starts from.
   Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
   if (path.empty()) return P;
   core::Pose2D prev{0.0, 0.0, 0.0};
   for (std::size_t k = 1; k < path.size(); ++k) {
     const core::Pose2D cur = core::relative(path[k], path[0]);
-    const core::Pose2D step = core::relative(cur, prev);
-    const double d = std::max(k < travel.size() ? travel[k] : 0.0, 0.0);
-    // The step is taken along its mid heading (core::integrate_wheels), so
-    // its heading error also turns it sideways by half its length, to the
-    // other side when it reverses.
-    const double half = 0.5 * std::copysign(std::hypot(step.x, step.y), step.x);
-    const double qs = noise.along * noise.along * d, qy = noise.yaw * noise.yaw * d, ql = noise.lateral * noise.lateral * d;
-    Eigen::Matrix3d Q;
-    Q << qs, 0, 0, 0, half * half * qy + ql, half * qy, 0, half * qy, qy;
-    const double c = std::cos(prev.yaw), s = std::sin(prev.yaw);
-    Eigen::Matrix3d F, G;
-    F << 1, 0, -(cur.y - prev.y), 0, 1, cur.x - prev.x, 0, 0, 1;
-    G << c, -s, 0, s, c, 0, 0, 0, 1;
-    P = F * P * F.transpose() + G * Q * G.transpose();
+    propagate_odometry_step(P, prev, cur, k < travel.size() ? travel[k] : 0.0, noise);
     prev = cur;
   }
   return P;

@@ -93,6 +93,15 @@ struct OdometryNoise {
   double lateral = 0.0;   // m per sqrt(m)
 };
 
+/// One odometry step's first-order propagation of a pose covariance `P`
+/// (x, y, yaw in the frame `from` and `to` are given in, to = the pose after
+/// the step, `travel` its length): the heading's variance turns into a
+/// sideways one as the step carries it. odometry_increment_covariance's
+/// step, and the segment estimator's prediction ([segment]
+/// prediction_covariance = propagated).
+void propagate_odometry_step(Eigen::Matrix3d& P, const core::Pose2D& from, const core::Pose2D& to, double travel,
+                             const OdometryNoise& noise);
+
 /// The covariance of the odometry's increment from path[0] to path.back(),
 /// in path[0]'s frame, propagated step by step along the odometry's own
 /// poses (`travel[k]`: the travel of the step into path[k]; [0] unused).

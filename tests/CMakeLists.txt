@@ -24,6 +24,7 @@ add_executable(relock_tests
   tracking/phase_filter_track_test.cpp
   rfid/pose_fit_test.cpp
   rfid/segment_information_test.cpp
+  rfid/prediction_covariance_test.cpp
   rfid/unwrap_test.cpp
   rfid/corridor_bench_test.cpp
   rfid/tag_localization_test.cpp

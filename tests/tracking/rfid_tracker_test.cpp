@@ -369,6 +369,47 @@ TEST(RfidTracker, TheTrackOutlivesTheEndOfAWetPatch) {
   EXPECT_LT(*e->ate_mean_after_1m, 0.04);
 }
 
+// An aisle without references: corridor_long with its references only
+// within 3.5 m of each end, 23 m between (no wet patch, seed 4). Over it
+// the dead reckoning drifts 2.6 m sideways before the far references come
+// in reach. [segment] prediction_covariance = propagated says so (the
+// heading's std turned sideways, ~ travel x sigma_yaw), so those first
+// segments are placed by the search over the prediction's 3-sigma ellipse
+// (search_std_m, [global_start] relocal_sigma) rather than fitted from a
+// pose metres off. Within 2 m of travel (6.7 s at 0.3 m/s) of the first
+// far reference read the track must be within 0.1 m of the truth and stay
+// there: the search's fix is a few centimetres off (its 2 m of path, the
+// phase and wheel noise) and the segments after it close in; 0.1 m is
+// ~8 x the tracker's 1.2 cm mean error where the references are in reach
+// (the first 3 m, checked below), a fortieth of the drift. Measured: 4.6 s;
+// the defaults (diagonal prediction, 1.5 m relocal radius) fit from 2.6 m
+// off, are lost twice and back after 9.2 s (docs/BENCHMARKS.md, session 10).
+TEST(RfidTracker, AnAisleWithoutReferencesIsFoundAgainWhereTheyComeBack) {
+  const Recording r = corridor_long({"scenario.seed=4", "odometry.slips=", "lidar.enabled=false",
+                                     "tags.reference_rows=0.5 0.1 3.5 0.1 1.0 0.8; 0.5 2.3 3.5 2.3 1.0 0.8; "
+                                     "26.5 0.1 31.5 0.1 1.0 0.8; 26.5 2.3 31.5 2.3 1.0 0.8"},
+                                    "aisle");
+  double t_far = INFINITY;
+  for (const auto& e : r.events)
+    if (const auto* f = std::get_if<io::RfidEvent>(&e))
+      for (const auto& read : f->reads)
+        if (const core::Tag* tag = r.tags.find(read.epc); tag && tag->role == core::TagRole::kReference && *tag->x > 20)
+          t_far = std::min(t_far, read.t);
+  ASSERT_TRUE(std::isfinite(t_far));
+  RfidTrackingOptions o;
+  o.window.output = "causal";
+  o.segment.prediction_covariance = "propagated";
+  o.segment.search_std_m = 0.3;
+  o.global.relocal_sigma = 3.0;
+  const auto t = track(r, true, nullptr, o);
+  const double t0 = r.truth.start_time();
+  // The tolerance's base: the track where the references are in reach.
+  EXPECT_LT(mean_error(t->trajectory(), r.truth, t0, t0 + 10.0), 0.02);
+  EXPECT_LE(eval::time_to_recover(t->trajectory(), r.truth, t_far, r.truth.end_time(), 0.1), 2.0 / 0.3);
+  EXPECT_EQ(t->counts().lost, 0u);
+  EXPECT_GE(t->counts().wide_fixes, 1u);
+}
+
 // A reader a quarter as fast (88 reference reads/s: 12 per 0.15 m
 // segment at 0.3 m/s): each link is still read more than once per
 // correlation length, so the segments carry nearly the information of the

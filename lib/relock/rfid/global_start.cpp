@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include <Eigen/Eigenvalues>
+
 #include "relock/core/error.h"
 
 namespace relock::rfid {
@@ -25,6 +27,10 @@ void GlobalStartOptions::bind(core::IniSection& s) {
       .add("fit_spacing_m", fit_spacing_m, "hypothesis fits use one read per this much travel of each piece")
       .add("relocal_radius_m", relocal_radius_m, "once lost: hypotheses within this of the dead-reckoned pose")
       .add_degrees("relocal_yaw_deg", relocal_yaw, "and headings within this of its heading")
+      .add("relocal_sigma", relocal_sigma,
+           "> 0: once lost (or [segment] search_std_m), the search also covers this many std of the dead-reckoned "
+           "pose's covariance, position and heading; 0: relocal_radius_m and relocal_yaw_deg alone")
+      .add("relocal_max_radius_m", relocal_max_radius_m, "relocal_sigma: the farthest the search goes from that pose")
       .add("distinct_m", distinct_m, "solutions closer than this are one")
       .add_degrees("distinct_yaw_deg", distinct_yaw, "and closer in heading than this");
 }
@@ -40,6 +46,9 @@ void GlobalStartOptions::validate(const std::string& source) const {
   positive("distinct_m", distinct_m);
   positive("relocal_radius_m", relocal_radius_m);
   positive("relocal_yaw_deg", relocal_yaw);
+  if (!(relocal_sigma >= 0)) throw Error(source + ": [global_start] relocal_sigma must be >= 0");
+  if (!(relocal_max_radius_m >= relocal_radius_m))
+    throw Error(source + ": [global_start] relocal_max_radius_m must be >= relocal_radius_m");
   positive("distinct_yaw_deg", distinct_yaw);
   if (max_travel_m < initial_travel_m)
     throw Error(source + ": [global_start] max_travel_m must be >= initial_travel_m");
@@ -50,6 +59,29 @@ void GlobalStartOptions::validate(const std::string& source) const {
   if (max_fits < 2) throw Error(source + ": [global_start] max_fits must be >= 2");
   if (coarse_evaluations < 5) throw Error(source + ": [global_start] coarse_evaluations must be >= 5");
   if (fit_spacing_m < 0) throw Error(source + ": [global_start] fit_spacing_m must be >= 0");
+}
+
+bool GlobalStartOptions::relocal_covers(const Eigen::Matrix3d* cov, double dx, double dy, double margin) const {
+  const double r = std::hypot(dx, dy);
+  if (r <= relocal_radius_m + margin) return true;
+  if (!(relocal_sigma > 0) || !cov || r > relocal_max_radius_m + margin) return false;
+  // The ellipse grown by the margin: its covariance plus margin^2 / k^2
+  // on each axis keeps a point `margin` off a thin ellipse's side inside.
+  const Eigen::Vector2d d(dx, dy);
+  const double g = margin / relocal_sigma;
+  const Eigen::Matrix2d P = cov->topLeftCorner<2, 2>() + (g * g + 1e-12) * Eigen::Matrix2d::Identity();
+  return d.dot(P.ldlt().solve(d)) <= relocal_sigma * relocal_sigma;
+}
+
+double GlobalStartOptions::relocal_radius(const Eigen::Matrix3d* cov) const {
+  if (!(relocal_sigma > 0) || !cov) return relocal_radius_m;
+  const double worst = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov->topLeftCorner<2, 2>()).eigenvalues().maxCoeff();
+  return std::clamp(relocal_sigma * std::sqrt(std::max(worst, 0.0)), relocal_radius_m, relocal_max_radius_m);
+}
+
+double GlobalStartOptions::relocal_half_yaw(const Eigen::Matrix3d* cov) const {
+  if (!(relocal_sigma > 0) || !cov) return relocal_yaw;
+  return std::clamp(relocal_sigma * std::sqrt(std::max((*cov)(2, 2), 0.0)), relocal_yaw, std::max(relocal_yaw, 0.5 * M_PI));
 }
 
 double detection_log_likelihood(const GlobalStartProblem& pb, const core::Pose2D& anchor, const GlobalStartOptions& o) {
@@ -157,24 +189,30 @@ GlobalStartResult solve_global_start(const GlobalStartProblem& pb, const GlobalS
   };
   const double mount_yaw = pb.mounts.empty() ? 0.0 : pb.mounts[main].yaw;
   std::vector<Solution> coarse;
+  const Eigen::Matrix3d* prior_cov = pb.prior_covariance ? &*pb.prior_covariance : nullptr;
+  const double half_yaw = o.relocal_half_yaw(prior_cov);
+  const auto in_window = [&](const core::Pose2D& p) {
+    return !pb.prior || (std::hypot(p.x - pb.prior->x, p.y - pb.prior->y) <= o.relocal_radius(prior_cov) + o.grid_m &&
+                         o.relocal_covers(prior_cov, p.x - pb.prior->x, p.y - pb.prior->y, o.grid_m) &&
+                         std::abs(core::wrap_to_pi(p.yaw - pb.prior->yaw)) <= 2 * half_yaw);
+  };
   if (pb.prior) {
     // Relocalizing: a finer grid around the dead-reckoned pose, headings near its own.
-    const double step = 0.5 * o.grid_m, R = o.relocal_radius_m;
+    // Relocalizing: a finer grid around the dead-reckoned pose (and over
+    // its covariance's ellipse), headings near its own.
+    const double step = 0.5 * o.grid_m, R = o.relocal_radius(prior_cov);
+    const int K = static_cast<int>(std::ceil(half_yaw / o.relocal_yaw - 1e-9));
     for (double dy = -R; dy <= R + 1e-9; dy += step)
       for (double dx = -R; dx <= R + 1e-9; dx += step) {
-        if (std::hypot(dx, dy) > R + 1e-9) continue;
-        for (int k = -1; k <= 1; ++k) {
+        if (std::hypot(dx, dy) > R + 1e-9 || !o.relocal_covers(prior_cov, dx, dy, 1e-9)) continue;
+        for (int k = -K; k <= K; ++k) {
           ++out.hypotheses;
           const core::Pose2D start{pb.prior->x + dx, pb.prior->y + dy, core::wrap_to_pi(pb.prior->yaw + k * o.relocal_yaw)};
           if (auto s = solve(start, o.coarse_evaluations)) coarse.push_back(*s);
         }
       }
     // Solutions that slid out of the window are not relocalizations.
-    coarse.erase(std::remove_if(coarse.begin(), coarse.end(),
-                                [&](const Solution& s) {
-                                  return std::hypot(s.fit.pose.x - pb.prior->x, s.fit.pose.y - pb.prior->y) > R + o.grid_m ||
-                                         std::abs(core::wrap_to_pi(s.fit.pose.yaw - pb.prior->yaw)) > 2 * o.relocal_yaw;
-                                }),
+    coarse.erase(std::remove_if(coarse.begin(), coarse.end(), [&](const Solution& s) { return !in_window(s.fit.pose); }),
                  coarse.end());
   } else {
     for (double y = y0 + 0.5 * o.grid_m; y < y1; y += o.grid_m)
@@ -190,10 +228,6 @@ GlobalStartResult solve_global_start(const GlobalStartProblem& pb, const GlobalS
   const auto by_score = [](const Solution& a, const Solution& b) { return a.score > b.score; };
   const auto same = [&](const core::Pose2D& a, const core::Pose2D& b) {
     return std::hypot(a.x - b.x, a.y - b.y) < o.distinct_m && std::abs(core::wrap_to_pi(a.yaw - b.yaw)) < o.distinct_yaw;
-  };
-  const auto in_window = [&](const core::Pose2D& p) {
-    return !pb.prior || (std::hypot(p.x - pb.prior->x, p.y - pb.prior->y) <= o.relocal_radius_m + o.grid_m &&
-                         std::abs(core::wrap_to_pi(p.yaw - pb.prior->yaw)) <= 2 * o.relocal_yaw);
   };
   // Many hypotheses converge to one basin: the fine fits go to the best of
   // each distinct solution, so that the runner-up is a real alternative.

@@ -34,6 +34,20 @@ struct GlobalStartOptions {
   double fit_spacing_m = 0.0;     // > 0: hypothesis fits use one read per this much travel of each piece (large sites)
   double relocal_radius_m = 1.5;  // once lost: hypotheses within this of the dead-reckoned pose
   double relocal_yaw = 30.0 * M_PI / 180;  // and headings within this of its heading
+  // > 0: the relocal search covers the dead-reckoned pose's k-sigma
+  // ellipse, k this (its covariance: [segment] prediction_covariance), as
+  // well as relocal_radius_m around it, within relocal_max_radius_m; its
+  // headings k sigma_yaw (at least relocal_yaw, at most 90 deg). Why: after
+  // 17 m without a reference the dead reckoning is 4 m off, out of reach
+  // of a fixed 1.5 m. 0: relocal_radius_m and relocal_yaw alone.
+  double relocal_sigma = 0.0;
+  double relocal_max_radius_m = 5.0;
+  /// The search's extent around the prior: its position (x, y offsets
+  /// from the prior: in reach, `margin` m more, of the region) and its
+  /// heading's half-width.
+  bool relocal_covers(const Eigen::Matrix3d* covariance, double dx, double dy, double margin) const;
+  double relocal_radius(const Eigen::Matrix3d* covariance) const;
+  double relocal_half_yaw(const Eigen::Matrix3d* covariance) const;
   double distinct_m = 0.3;        // solutions closer than this (and distinct_yaw) are one
   double distinct_yaw = 30.0 * M_PI / 180;
 
@@ -62,6 +76,8 @@ struct GlobalStartProblem {
   // Once lost, the dead-reckoned anchor pose: the search stays around it
   // (relocal_radius_m, relocal_yaw), where symmetric sites are not ambiguous.
   std::optional<core::Pose2D> prior;
+  // The prior's covariance (relocal_sigma > 0): the search covers its ellipse.
+  std::optional<Eigen::Matrix3d> prior_covariance;
 };
 
 struct GlobalStartResult {

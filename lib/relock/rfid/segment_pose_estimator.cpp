@@ -32,6 +32,12 @@ void SegmentOptions::bind(core::IniSection& s) {
       .add("lost_after", lost_after, "consecutive gate rejections after which the global start runs again")
       .add("odometry_std_xy", odometry_std_xy, "odometry position noise, m per sqrt(m) travelled (random walk)")
       .add_degrees("odometry_std_yaw_deg", odometry_std_yaw, "odometry heading noise, deg per sqrt(m) travelled")
+      .add("prediction_covariance", prediction_covariance,
+           "the prediction's covariance between fixes: diagonal (x, y, yaw random walks) | propagated (through "
+           "each odometry step: the heading's error turns sideways)")
+      .add("search_std_m", search_std_m,
+           "> 0: a segment whose prediction's position std exceeds this is placed by the relocal search around it, "
+           "not fitted from it; 0: off")
       .add("initial_std_xy", initial_std_xy, "m, std of a given initial pose")
       .add_degrees("initial_std_yaw_deg", initial_std_yaw, "std of a given initial heading")
       .add("max_evaluations", fit.max_evaluations, "NLopt evaluations per fit")
@@ -57,6 +63,9 @@ void SegmentOptions::validate(const std::string& source) const {
   positive("odometry_std_xy", odometry_std_xy);
   positive("odometry_std_yaw_deg", odometry_std_yaw);
   if (!(min_information >= 0)) throw Error(source + ": [segment] min_information must be >= 0");
+  if (prediction_covariance != "propagated" && prediction_covariance != "diagonal")
+    throw Error(source + ": [segment] prediction_covariance: '" + prediction_covariance + "' is not propagated or diagonal");
+  if (!(search_std_m >= 0)) throw Error(source + ": [segment] search_std_m must be >= 0");
   if (min_piece_reads < 2) throw Error(source + ": [segment] min_piece_reads must be >= 2");
   if (min_tags < 1) throw Error(source + ": [segment] min_tags must be >= 1");
   if (lost_after < 1) throw Error(source + ": [segment] lost_after must be >= 1");
@@ -305,11 +314,16 @@ void SegmentPoseEstimator::move_rigidly(std::size_t first, std::size_t last, con
   for (std::size_t s = first; s <= last; ++s) at(s).world = core::compose(new_anchor, core::relative(at(s).world, old_anchor));
 }
 
-void SegmentPoseEstimator::grow_covariance(double ds, const Eigen::Vector2d& step) {
-  const auto grow = [&](int i, double rate) { cov_(i, i) += rate * rate * ds; };
-  grow(0, so_.odometry_std_xy);
-  grow(1, so_.odometry_std_xy);
-  grow(2, so_.odometry_std_yaw);
+void SegmentPoseEstimator::grow_covariance(double ds, const Eigen::Vector2d& step, const core::Pose2D& from,
+                                           const core::Pose2D& to) {
+  if (so_.prediction_covariance == "propagated") {
+    propagate_odometry_step(cov_, from, to, ds, {so_.odometry_std_xy, so_.odometry_std_yaw, wo_.odometry_std_lateral});
+  } else {
+    const auto grow = [&](int i, double rate) { cov_(i, i) += rate * rate * ds; };
+    grow(0, so_.odometry_std_xy);
+    grow(1, so_.odometry_std_xy);
+    grow(2, so_.odometry_std_yaw);
+  }
   // Samples dead-reckoned with a travel scale other than 1: the slip may
   // have ended (the true scale back at 1) or the scale be off by its std,
   // and either error is a bias, the same for every step: its std grows
@@ -390,6 +404,29 @@ SegmentEstimate SegmentPoseEstimator::fit_segment() {
     }
     if (st.tags < so_.min_tags) {
       est.reason = "too few reference tags in the window";
+      push_anchor();
+      return finish(est);
+    }
+    // A prediction metres unsure (an aisle without references behind it):
+    // a fit from it can fall into a wrong minimum that the gate, as wide,
+    // accepts; the search over its k-sigma ellipse finds the right one, or
+    // says that the phases cannot tell yet.
+    if (round == 0 && so_.search_std_m > 0 && position_std(cov_) > so_.search_std_m) {
+      const double travel = at(newest()).travel;
+      est.reason = "prediction too unsure to fit from";
+      if (travel - wide_search_travel_ >= go_.retry_m) {
+        auto g = try_global(Search::kWide);
+        if (g && g->accepted) {
+          wide_search_travel_ = -1e300;
+          return *g;
+        }
+        wide_search_travel_ = travel;
+        // No pose of the prediction's ellipse explains the phases: a
+        // contradiction, as a residual too large is (a wrong earlier fix
+        // must end lost, and searched for globally, not refused forever:
+        // warehouse_crowd seed 5, 24 m off at the end without this).
+        if (g && g->n_reads > 0 && g->hypotheses > 0 && g->solutions == 0 && doubt()) return finish(est);
+      }
       push_anchor();
       return finish(est);
     }
@@ -702,18 +739,23 @@ void SegmentPoseEstimator::pool_phase_variance(const WindowSolution& sol, double
   counts_.phase_variance_factor = phase_variance_factor_;
 }
 
-std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {
+std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(Search mode) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (!check) last_attempt_travel_ = at(newest()).travel;
+  const bool check = mode == Search::kCheck, wide = mode == Search::kWide;
+  if (mode == Search::kStart) last_attempt_travel_ = at(newest()).travel;
   ++counts_.global_attempts;
   if (check) ++counts_.checks;
-  const std::size_t first =
-      std::max(check ? suspect_start_ : search_start_, window_start(newest(), go_.max_travel_m));
+  if (wide) ++counts_.wide_searches;
+  const std::size_t from = check ? suspect_start_ : wide ? base_ : search_start_;
+  const std::size_t first = std::max(from, window_start(newest(), go_.max_travel_m));
   const Stretch st = build(first, first, {});
   const core::Pose2D anchor = at(newest()).world;
 
   GlobalStartProblem pb;
-  if (relocalizing_) pb.prior = anchor;  // dead-reckoned since the estimate was lost
+  if (relocalizing_ || wide) {
+    pb.prior = anchor;  // dead-reckoned since the estimate was lost, or since the last fix
+    pb.prior_covariance = cov_;
+  }
   pb.reads = st.reads;
   pb.n_pieces = st.n_pieces;
   pb.piece_travel = st.travel;
@@ -764,6 +806,8 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {
   est.global = true;
   est.t = at(newest()).t;
   est.margin = g.margin;
+  est.hypotheses = g.hypotheses;
+  est.solutions = g.solutions;
   est.n_reads = st.reads.size();
   est.n_tags = st.tags;
   est.rms = g.fix.rms;
@@ -773,7 +817,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {
   if (g.found && !(position_std(g.fix.covariance) <= so_.max_position_std)) why = "position std too large";
   est.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!why.empty() || !g.found) {
-    est.reason = (check ? "check: " : "global start: ") + why;
+    est.reason = (check ? "check: " : wide ? "search: " : "global start: ") + why;
     ++counts_.rejected[est.reason];
     return est;
   }
@@ -804,6 +848,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::try_global(bool check) {
     at(s).placed = true;
   }
   ++counts_.global_fixes;
+  if (wide) ++counts_.wide_fixes;
   est.accepted = true;
   return est;
 }
@@ -845,9 +890,11 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::add_odometry(double t, cons
     // Dead reckoning with the last window's travel scale (1 unless
     // [window] travel_scale_std: a slip lasts).
     samples_.push_back({t, odometry, core::compose(prev.world, scale_travel(inc, travel_scale_)), prev.travel + ds});
-    if (tracking_) {
+    // Relocalizing too, when the search around the dead-reckoned pose is as
+    // wide as its covariance ([global_start] relocal_sigma).
+    if (tracking_ || (relocalizing_ && go_.relocal_sigma > 0)) {
       const double c = std::cos(prev.world.yaw), s = std::sin(prev.world.yaw);
-      grow_covariance(ds, Eigen::Vector2d(c * inc.x - s * inc.y, s * inc.x + c * inc.y));
+      grow_covariance(ds, Eigen::Vector2d(c * inc.x - s * inc.y, s * inc.x + c * inc.y), prev.world, samples_.back().world);
     }
   }
   samples_.back().placed = tracking_;
@@ -868,7 +915,7 @@ std::optional<SegmentEstimate> SegmentPoseEstimator::add_odometry(double t, cons
     // One check per suspicion (the segment due now is fitted with the next
     // sample). Nothing sure: the track stays, and the next suspicion starts
     // a fresh path (this one may straddle what went wrong).
-    out = try_global(true);
+    out = try_global(Search::kCheck);
     suspected_ = false;
   } else if (travel - at(segment_start_).travel >= so_.length_m) {
     out = fit_segment();

@@ -60,6 +60,24 @@ struct SegmentOptions {
   // between segments in the joint window.
   double odometry_std_xy = 0.02;                // m per sqrt(m)
   double odometry_std_yaw = 6.0 * M_PI / 180;   // rad per sqrt(m)
+  // The prediction's covariance between fixes: "diagonal" grows x, y and
+  // yaw as independent random walks (odometry_std_xy, odometry_std_yaw);
+  // "propagated" carries it through each odometry step to first order
+  // (rfid::propagate_odometry_step: odometry_std_xy along the path,
+  // odometry_std_yaw the heading, [window] odometry_std_lateral_m
+  // sideways), so that a heading error turns into a sideways one, ~ (travel
+  // sigma_yaw)^2. Why: over a 17 m aisle without references the dead
+  // reckoning drifts 1.3-4 m sideways while "diagonal" claims 8 cm; the
+  // gate then takes a fit from a pose metres off for a small step.
+  std::string prediction_covariance = "diagonal";
+  // > 0: a segment whose prediction is less sure than this (position std,
+  // m, the largest axis) is not fitted locally from the prediction, whose
+  // phases could converge to a wrong minimum metres off, but placed by the
+  // relocal search around it ([global_start] relocal_sigma: over its
+  // k-sigma ellipse), on the latest path; found unambiguously, it replaces
+  // the track (a global estimate); else the segment is refused and the
+  // search retried after [global_start] retry_m of travel. 0: off.
+  double search_std_m = 0.0;
   double initial_std_xy = 0.05;   // m, around a given start
   double initial_std_yaw = 2.0 * M_PI / 180;
   PoseFitOptions fit;
@@ -226,6 +244,7 @@ struct SegmentEstimate {
   double rms = 0.0;                // rad
   std::size_t n_reads = 0, n_tags = 0;
   double margin = 0.0;             // global fixes: over the runner-up
+  std::size_t hypotheses = 0, solutions = 0;  // global searches: started, and fitting the phases
   double seconds = 0.0;            // fit time
   // Segments only: the estimator's own prediction the fit started from (its
   // last estimate carried by the odometry), so that a consumer can take what
@@ -246,6 +265,7 @@ struct EstimatorCounts {
   std::size_t segments = 0, accepted = 0;
   std::map<std::string, std::size_t> rejected;  // reason -> count
   std::size_t global_attempts = 0, global_fixes = 0, lost = 0;
+  std::size_t wide_searches = 0, wide_fixes = 0;  // [segment] search_std_m: searches for an unsure prediction, and fixes
   std::size_t checks = 0, checks_moved = 0;  // global searches on suspicion (suspect()), and those that moved the track
   std::size_t tags_left_out = 0;           // a tag's reads dropped from a fit for their residual
   std::size_t travel_scaled = 0;           // joint windows solved with their travel scale ([window] travel_scale_std: a slip)
@@ -332,9 +352,15 @@ class SegmentPoseEstimator {
   void place_pending();
   Stretch build(std::size_t first, std::size_t moving_from, const std::vector<char>& skip_reference) const;
   void move_rigidly(std::size_t first, std::size_t last, const core::Pose2D& old_anchor, const core::Pose2D& new_anchor);
-  std::optional<SegmentEstimate> try_global(bool check = false);
+  // kStart: the global start (or, relocalizing_, around the dead-reckoned
+  // pose); kCheck: suspect()'s; kWide: a segment's prediction too unsure to
+  // fit from ([segment] search_std_m).
+  enum class Search { kStart, kCheck, kWide };
+  std::optional<SegmentEstimate> try_global(Search mode = Search::kStart);
   SegmentEstimate fit_segment();
-  void grow_covariance(double ds, const Eigen::Vector2d& step);
+  // `step`: the odometry's step in the map frame, unscaled; from, to: the
+  // dead-reckoned poses before and after it.
+  void grow_covariance(double ds, const Eigen::Vector2d& step, const core::Pose2D& from, const core::Pose2D& to);
   void trim();
   bool doubt();
   std::vector<double> piece_weights(const std::vector<int>& reads_per_piece, const std::vector<double>& travel,
@@ -371,6 +397,7 @@ class SegmentPoseEstimator {
   std::size_t search_start_ = 0, segment_start_ = 0;
   double last_attempt_travel_ = -1e300;
   double retry_m_ = 0.0;  // travel before the next attempt: retry_m, doubled after each failure
+  double wide_search_travel_ = -1e300;  // travel at the last failed kWide search
   unsigned doubts_ = 0;
   bool suspected_ = false;       // suspect(): a check is due on the path since suspect_start_
   std::size_t suspect_start_ = 0;

@@ -119,43 +119,40 @@ double pose_cost(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, co
   return f;
 }
 
+double independent_reads(double travel, double n, double correlation_m) {
+  return n < 2 ? 1.0 : std::clamp(travel * n / (n - 1) / correlation_m, 1.0, n);
+}
+
 Eigen::Matrix3d moving_information(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& pose,
-                                   double phase_std, double correlation_m, const std::vector<double>* piece_travel) {
+                                   double phase_std, double correlation_m, const std::vector<double>* offset_variance) {
   const AnchorFrame frame(pose);
   std::vector<Eigen::Vector3d> sum(n_pieces, Eigen::Vector3d::Zero());
   std::vector<Eigen::Matrix3d> outer(n_pieces, Eigen::Matrix3d::Zero());
-  std::vector<std::size_t> count(n_pieces, 0), moving(n_pieces, 0);
+  std::vector<std::size_t> count(n_pieces, 0);
   std::vector<double> travel(n_pieces, 0.0);
   std::vector<const PoseFitRead*> last(n_pieces, nullptr);
   for (const auto& r : reads) {
+    if (!r.moves) continue;
     const std::size_t p = static_cast<std::size_t>(r.piece);
-    if (!r.moves) {
-      // The window's older reads of the piece: no gradient, but they pin its offset.
-      count[p] += piece_travel != nullptr;
-      continue;
-    }
     Eigen::Vector3d g;
     phase_residual(r, frame, &g);
     sum[p] += g;
     outer[p] += g * g.transpose();
     count[p]++;
-    moving[p]++;
     // A piece's reads are in time order: its travel is the path through them.
     if (last[p]) travel[p] += (r.antenna - last[p]->antenna).norm();
     last[p] = &r;
   }
   Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
   for (std::size_t p = 0; p < n_pieces; ++p) {
-    if (count[p] < 2 || moving[p] == 0) continue;  // one read: all its information goes to its offset
+    const double prior = offset_variance ? 1.0 / (*offset_variance)[p] : 0.0;
+    // Without a prior a lone read's information all goes to its offset.
+    if (count[p] == 0 || (count[p] == 1 && !(prior > 0))) continue;
     const double n = static_cast<double>(count[p]);
-    // Each of n evenly spaced reads stands for travel / (n - 1) of the
-    // path: the piece covers n of those, not n - 1 (else the same path read
-    // 4 times as sparsely, 4 reads instead of 16, would count a quarter less).
-    const double t = piece_travel ? (*piece_travel)[p] : travel[p];
-    const double independent = std::clamp(t * n / (n - 1) / correlation_m, 1.0, n);
-    // Centred outer products (the offset eliminated), each read weighing
-    // independent / n of a read of its own.
-    info += (outer[p] - sum[p] * sum[p].transpose() / n) * (independent / n) / (phase_std * phase_std);
+    const double w = independent_reads(travel[p], n, correlation_m) / n / (phase_std * phase_std);  // each read's weight
+    // The offset eliminated (Schur complement of the pose-offset
+    // information): w (sum g g^T) - w^2 (sum g)(sum g)^T / (w n + prior).
+    info += w * outer[p] - (w * w / (w * n + prior)) * sum[p] * sum[p].transpose();
   }
   return info;
 }

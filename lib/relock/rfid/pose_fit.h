@@ -52,22 +52,28 @@ struct PoseFit {
 PoseFit fit_pose(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& start,
                  const PoseFitOptions& options, const std::vector<double>& travel = {});
 
+/// How many independent reads `n` reads evenly spread over `travel` m of a
+/// piece stand for, multipath erring alike within `correlation_m`: each
+/// stands for travel / (n - 1) of the path and the piece covers n of those
+/// (else the same path read 4 times as sparsely, 4 reads instead of 16,
+/// would count a quarter less); between 1 and n.
+double independent_reads(double travel, double n, double correlation_m);
+
 /// The Fisher information on the anchor pose (x, y, yaw; m^-2, m^-1,
 /// rad^-2) of the reads that move, each of phase std `phase_std`, the
 /// reads of a piece closer than `correlation_m` along the antenna's path
-/// counted as one (multipath errs alike over them). Without `piece_travel`
-/// each piece's offset is eliminated over its moving reads alone (what they
-/// say on their own); with it (each piece's whole travel, m) the piece's
-/// reads that do not move (the window's older ones, placed by earlier
-/// estimates) pin the offset too, and the piece counts its independent
-/// reads over all of them. Why (the segment acceptance, [segment]
-/// min_information): a count of reads grows with the reader's rate and
-/// falls with the robot's speed; this grows with the links read, their
-/// aperture and their continuity, and with the read rate only while the
-/// reads are sparser than one per correlation length.
+/// counted as one (multipath errs alike over them). Each piece's offset is
+/// eliminated over its moving reads and, when `offset_variance` is given,
+/// a prior of that variance (rad^2; infinite: none) on it: what the
+/// piece's reads outside these (the window's older ones) say of it. Why
+/// (the segment acceptance, [segment] min_information): a count of reads
+/// grows with the reader's rate and falls with the robot's speed; this
+/// grows with the links read, their aperture and their continuity, and
+/// with the read rate only while the reads are sparser than one per
+/// correlation length. Reads that do not move are ignored here.
 Eigen::Matrix3d moving_information(const std::vector<PoseFitRead>& reads, std::size_t n_pieces, const core::Pose2D& pose,
                                    double phase_std, double correlation_m,
-                                   const std::vector<double>* piece_travel = nullptr);
+                                   const std::vector<double>* offset_variance = nullptr);
 
 /// The cost (sum of squared residuals with the best offsets) and its
 /// gradient over (x, y, yaw) at `pose`; for tests and scoring.

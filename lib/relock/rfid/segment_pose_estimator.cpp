@@ -161,6 +161,7 @@ struct SegmentPoseEstimator::Stretch {
   std::vector<std::size_t> placed;  // per read: index into reads_
   std::vector<double> travel;       // per piece
   std::vector<double> multipath_variance;  // per piece, rad^2, from the RSSI (multipath_variance())
+  std::vector<WindowPiece> window;         // per piece: its reads before moving_from
   std::size_t n_pieces = 0, moving = 0, tags = 0;
 };
 
@@ -268,6 +269,8 @@ SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std
         const int piece = static_cast<int>(st.n_pieces++);
         st.travel.push_back(travel);
         st.multipath_variance.push_back(multipath_variance(idx, pos, boresight, begin, k, std::get<1>(key)));
+        WindowPiece window;
+        window.wavenumber = round_trip_wavenumber(std::get<2>(key));
         for (std::size_t j = begin; j < k; ++j) {
           const auto& r = reads_[idx[j]];
           PoseFitRead f;
@@ -279,6 +282,18 @@ SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std
             ++st.moving;
           } else {
             f.antenna = pos[j];
+          }
+          if (!f.moves && so_.min_information > 0) {
+            // In time order: the newest so far is the nearest to the anchor.
+            const double travel_at = at(r.sample).travel + r.frac * (at(r.sample + 1).travel - at(r.sample).travel);
+            const double lever = at(newest()).travel - travel_at;
+            if (window.reads++ == 0) window.span_m = lever;
+            window.near_m = lever;
+            const Eigen::Vector3d tag = refs_.position(r.reference);
+            const Eigen::Vector3d u = Eigen::Vector3d(pos[j].x(), pos[j].y(), mounts_[r.antenna].z) - tag;
+            const double yaw = at(r.sample).world.yaw;
+            window.radial2 = u.head<2>().squaredNorm() / u.squaredNorm();
+            window.lateral2 = std::pow(-std::sin(yaw) * u.x() + std::cos(yaw) * u.y(), 2) / u.squaredNorm();
           }
           f.antenna_z = mounts_[r.antenna].z;
           f.tag = refs_.position(r.reference);
@@ -292,6 +307,8 @@ SegmentPoseEstimator::Stretch SegmentPoseEstimator::build(std::size_t first, std
           st.placed.push_back(idx[j]);
           tag_seen[r.reference] = 1;
         }
+        if (window.reads) window.span_m -= window.near_m;
+        st.window.push_back(window);
       }
       begin = k;
     }
@@ -333,10 +350,36 @@ double position_std(const Eigen::Matrix3d& c) {
 
 }  // namespace
 
-double information_over_odometry(const Eigen::Matrix3d& information, double travel, const SegmentOptions& so) {
-  const Eigen::Vector3d q = std::sqrt(travel) * Eigen::Vector3d(so.odometry_std_xy, so.odometry_std_xy, so.odometry_std_yaw);
-  const Eigen::Matrix3d n = q.asDiagonal() * information * q.asDiagonal();
+Eigen::Matrix3d odometry_walk_covariance(double travel, double yaw, const SegmentOptions& so) {
+  const double xy = so.odometry_std_xy * so.odometry_std_xy, th = so.odometry_std_yaw * so.odometry_std_yaw;
+  const Eigen::Vector2d left(-std::sin(yaw), std::cos(yaw));
+  Eigen::Matrix3d q = Eigen::Matrix3d::Zero();
+  q.topLeftCorner<2, 2>() = xy * travel * Eigen::Matrix2d::Identity() + th * travel * travel * travel / 3 * left * left.transpose();
+  q.topRightCorner<2, 1>() = th * travel * travel / 2 * left;
+  q.bottomLeftCorner<1, 2>() = q.topRightCorner<2, 1>().transpose();
+  q(2, 2) = th * travel;
+  return q;
+}
+
+double information_over_odometry(const Eigen::Matrix3d& information, double travel, double yaw, const SegmentOptions& so) {
+  // The eigenvalues of Q I are those of C^T I C, Q = C C^T.
+  const Eigen::Matrix3d q = odometry_walk_covariance(travel, yaw, so);
+  const Eigen::Matrix3d c = q.llt().matrixL();
+  const Eigen::Matrix3d n = c.transpose() * information * c;
   return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(0.5 * (n + n.transpose()), Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
+}
+
+double window_offset_variance(const WindowPiece& w, double phase_std, const SegmentOptions& so) {
+  if (w.reads == 0) return std::numeric_limits<double>::infinity();
+  const double n = static_cast<double>(w.reads), a = w.near_m, l = w.span_m, m = a + l / 2;
+  const double independent = independent_reads(l, n, so.fit.read_correlation_m);
+  // The mean over levers spread evenly on [a, a + l] of a random walk W
+  // (variance 1 per m) is a + l / 3; of its integral (a heading walk's
+  // lateral drift), (m^3 - (l / 2)^3) / 3 + l^3 / 20, m the levers' middle.
+  const double position = a + l / 3, lateral = (m * m * m - l * l * l / 8) / 3 + l * l * l / 20;
+  const double range = so.odometry_std_xy * so.odometry_std_xy * w.radial2 * position +
+                       so.odometry_std_yaw * so.odometry_std_yaw * w.lateral2 * lateral;
+  return phase_std * phase_std / independent + w.wavenumber * w.wavenumber * range;
 }
 
 std::vector<double> SegmentPoseEstimator::piece_weights(const std::vector<int>& reads, const std::vector<double>& travel,
@@ -434,34 +477,36 @@ SegmentEstimate SegmentPoseEstimator::fit_segment() {
     return finish(est);
   }
   // Too little information of its own ([segment] min_information): no
-  // estimate. Its residual had its say above, so that phases contradicting
-  // a wrong track still count towards lost (a wrong global fix 3 m off
-  // places the antenna far from the tags it reads, which leaves the
-  // segment little information at that pose: refused before the fit, such
-  // segments hid the contradiction, corridor_long seed 3: 131 of them, never
-  // lost, 18 m off at the end). One that agrees with the prediction still
-  // counts as agreeing, as a segment of 20 reads did under the old count;
-  // one that does not is no evidence: its weak direction is free.
-  const bool informative =
-      !(so_.min_information > 0) ||
-      information_over_odometry(
-          moving_information(st.reads, st.n_pieces, prediction, wo_.phase_std, so_.fit.read_correlation_m, &st.travel),
-          std::max(wo_.length_m, so_.length_m), so_) >= so_.min_information;
-  const auto uninformative = [&]() -> SegmentEstimate& {
+  // estimate, and no evidence either way, so the doubts stay as they are.
+  // Its residual had its say above, so that phases contradicting a wrong
+  // track still count towards lost (a wrong global fix 3 m off places the
+  // antenna far from the tags it reads, which leaves the segment little
+  // information at that pose: refused before the fit, such segments hid
+  // the contradiction, corridor_long seed 3: 131 of them, never lost, 18 m
+  // off at the end). Whether it agrees with the prediction says nothing:
+  // its weak direction is free, and agreeing with the dead reckoning there
+  // is what a segment that says nothing does (counted as agreeing, they
+  // cancelled the doubts that a wrong track's residuals raised).
+  const bool informative = !(so_.min_information > 0) || [&] {
+    std::vector<double> offset_variance(st.n_pieces);
+    for (std::size_t p = 0; p < st.n_pieces; ++p) offset_variance[p] = window_offset_variance(st.window[p], wo_.phase_std, so_);
+    const Eigen::Matrix3d info =
+        moving_information(st.reads, st.n_pieces, prediction, wo_.phase_std, so_.fit.read_correlation_m, &offset_variance);
+    return information_over_odometry(info, std::max(wo_.length_m, so_.length_m), prediction.yaw, so_) >= so_.min_information;
+  }();
+  if (!informative) {
     est.reason = "too little information in the segment's reads";
     push_anchor();
     return finish(est);
-  };
+  }
   const Eigen::Vector3d d(f.pose.x - prediction.x, f.pose.y - prediction.y, core::wrap_to_pi(f.pose.yaw - prediction.yaw));
   const Eigen::Matrix3d S = cov_ + f.covariance;
   if (!(d.dot(S.ldlt().solve(d)) <= so_.gate_chi2)) {
-    if (!informative) return uninformative();
     est.reason = "inconsistent with the odometry (gate)";
     if (!doubt()) push_anchor();
     return finish(est);
   }
   if (doubts_ > 0) --doubts_;
-  if (!informative) return uninformative();
   if (joint) {
     push_anchor();
     if (!smooth(q.empty() ? f.pose : prediction, est, skip)) return finish(est);

@@ -36,17 +36,19 @@ struct SegmentOptions {
   // > 0: the current segment's reads must measure its pose, in their
   // best-measured direction, at least this many times as well as the
   // odometry relays a pose across the window (odometry_std_* over [window]
-  // length_m, at least length_m): the largest eigenvalue of Q^1/2 I Q^1/2,
-  // I their Fisher information ([window] phase_std_rad, one read per
-  // read_correlation_m of each piece, the pieces' offsets pinned by the
-  // window's older reads: rfid::moving_information). 1 is the physical bar:
-  // below it the window's estimate of this pose is the odometry's from its
-  // neighbours. Default 0 (off; with min_reads 20): with 1 and min_reads 0
-  // corridor_long's fused track at a quarter of the read rate goes 42.7 ->
-  // 2.6 cm and at twice the speed 6.9 -> 1.5 cm, warehouse_crowd's 2.1 ->
-  // 1.7 cm, but with half the references corridor_long's RFID-only heading
-  // is 1.2 deg worse and warehouse_crowd's fused track at twice the speed
-  // and a quarter of the rate 0.5 cm worse (docs/BENCHMARKS.md, session 9).
+  // length_m, at least length_m, the heading's walk carried into the
+  // lateral position): the largest eigenvalue of Q^1/2 I Q^1/2, I their
+  // Fisher information ([window] phase_std_rad, one read per
+  // read_correlation_m of each piece, a piece's offset known from the
+  // window's older reads only as well as the odometry relays their antenna
+  // positions: rfid::moving_information, window_offset_variance). 1 is the
+  // physical bar: below it the window's estimate of this pose is the
+  // odometry's from its neighbours; such a segment neither raises nor
+  // lowers the doubts. Default 0 (off; with min_reads 20): with 1 and
+  // min_reads 0 corridor_long at a quarter of the read rate goes from no
+  // fix to 5.0 cm (RFID-only), but with half the references its RFID-only
+  // heading is 1.1 deg worse and warehouse_crowd's fused track 0.4 cm
+  // worse (docs/BENCHMARKS.md, session 10).
   double min_information = 0.0;
   unsigned min_tags = 2;          // reference tags in the window
   double max_residual = 0.6;      // rad, RMS; above: rejected
@@ -211,9 +213,39 @@ struct WindowOptions {
 
 /// [segment] min_information's measure: the largest eigenvalue of a pose
 /// information (x, y, yaw) whitened by the odometry's random walk over
-/// `travel` m (`options` odometry_std_xy, odometry_std_yaw): 1 is a
-/// direction known as well as the odometry knows it after that travel.
-double information_over_odometry(const Eigen::Matrix3d& information, double travel, const SegmentOptions& options);
+/// `travel` m on a path heading `yaw` (`options` odometry_std_xy,
+/// odometry_std_yaw, the heading's walk carried into the lateral position:
+/// rfid::odometry_walk_covariance): 1 is a direction known as well as the
+/// odometry knows it after that travel.
+double information_over_odometry(const Eigen::Matrix3d& information, double travel, double yaw,
+                                 const SegmentOptions& options);
+
+/// The covariance of the pose (x, y, yaw) at the end of `travel` m of
+/// odometry on a path heading `yaw` relative to its start, the odometry a
+/// random walk per sqrt(m) (`options` odometry_std_xy on each axis,
+/// odometry_std_yaw on the heading, whose error s back along the path
+/// moves the end sideways: lateral variance std_yaw^2 travel^3 / 3,
+/// lateral-heading covariance std_yaw^2 travel^2 / 2).
+Eigen::Matrix3d odometry_walk_covariance(double travel, double yaw, const SegmentOptions& options);
+
+/// A phase piece's reads before the current segment (the window's older
+/// ones, placed by the earlier estimates): what they say of its offset.
+struct WindowPiece {
+  std::size_t reads = 0;  // 0: the piece starts in the segment
+  double near_m = 0.0;    // antenna travel from the newest of them to the segment's anchor
+  double span_m = 0.0;    // antenna travel over them
+  double radial2 = 0.0;   // squared horizontal part of the unit range gradient (at the newest)
+  double lateral2 = 0.0;  // the square of its part across the robot's path
+  double wavenumber = 0.0;
+};
+
+/// The variance (rad^2) of a piece's offset as its reads before the
+/// segment fix it for the segment: their phase noise (`phase_std`, one read
+/// per read_correlation_m) plus their antenna positions' error relative to
+/// the anchor, the odometry's random walk over the lever, averaged over the
+/// reads (their offset is their mean residual), projected on the range.
+/// Infinite for a piece without such reads.
+double window_offset_variance(const WindowPiece& piece, double phase_std, const SegmentOptions& options);
 
 /// One segment's outcome.
 struct SegmentEstimate {

@@ -47,8 +47,7 @@ struct SegmentOptions {
   // lowers the doubts. Default 0 (off; with min_reads 20): with 1 and
   // min_reads 0 corridor_long at a quarter of the read rate goes from no
   // fix to 5.0 cm (RFID-only), but with half the references its RFID-only
-  // heading is 1.1 deg worse and warehouse_crowd's fused track 0.4 cm
-  // worse (docs/BENCHMARKS.md, session 10).
+  // heading is 1.1 deg worse (docs/BENCHMARKS.md, session 10).
   double min_information = 0.0;
   unsigned min_tags = 2;          // reference tags in the window
   double max_residual = 0.6;      // rad, RMS; above: rejected

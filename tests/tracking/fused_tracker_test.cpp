@@ -105,12 +105,12 @@ TEST(FusedTracker, AsGoodAsTheBetterSensorOnLabDesks) {
 // 1.12 cm, within their scatter; docs/BENCHMARKS.md "The fused filter takes
 // the phase filter's information"). What holds: it is as good as the
 // lidar, and the poses weigh (figures from before the segment estimates
-// stopped weighing beside the filter's poses). The aim, fused <= 1.1 x the
-// better sensor as AsGoodAsTheBetterSensorOnLabDesks asks, is not met yet
-// with this test's default [filter] (with the [fusion] defaults of session
-// 9, filter seeds 1-4: 0.357 cm on this recording, 1.22 x RFID-only; 0.324,
-// 1.11 x, with between_updates = filter): when it is, this test should ask
-// it, and [window] output = filtered can be the default.
+// stopped weighing beside the filter's poses). Since session 10 both are
+// the defaults and AsGoodAsTheBetterSensorOnLabDesks asks fused <= 1.1 x
+// the better sensor of them (0.308 against RFID-only 0.293 cm on this
+// recording, 1.05 x; 1.22 x with the odometry between updates and every
+// scan weighed whole, 1.11 x with only the former; docs/BENCHMARKS.md
+// "Session 10"); this test pins them for its comparison with the lidar.
 Outcome track_with_phase_filter(const Recording& r) {
   RfidTrackingOptions ro;
   ro.window.output = "filtered";
@@ -187,13 +187,19 @@ TEST(FusedTracker, WithThePhaseFilterAtEveryUpdateTheDefaultFilterFollowsTheRfid
 // against 0.357-0.358 at [filter]'s 5 cm (RFID-only 0.293; 0.93 x, the
 // seeds' spread 0.3 %). The bound, 0.95 x, is 8 of those spreads above it.
 // Not the default: corridor_long, lab_o and warehouse_crowd are worse with
-// it over 10 seeds (docs/BENCHMARKS.md "Session 9").
+// it over 10 seeds (docs/BENCHMARKS.md "Session 9"). Measured with every
+// scan weighed whole and the odometry between updates (session 9's
+// defaults, pinned here): scan_independence = travel, the default since
+// session 10, weighs the scans by their share of new map error instead.
 TEST(FusedTracker, AWiderScanLikelihoodBringsTheFusedTrackCloserToTheFilteredRfidOnlyTrack) {
   RfidTrackingOptions ro;
   ro.window.output = "filtered";
-  FusionOptions wide;
+  FusionOptions whole;
+  whole.scan_independence = "none";
+  whole.between_updates = "odometry";
+  FusionOptions wide = whole;
   wide.scan_std_hit = 0.1;
-  const Outcome narrow = track(bundled("lab_desks"), true, nullptr, ro, {});
+  const Outcome narrow = track(bundled("lab_desks"), true, nullptr, ro, whole);
   const Outcome o = track(bundled("lab_desks"), true, nullptr, ro, wide);
   EXPECT_LE(o.fused, 0.95 * narrow.fused) << "rfid " << o.rfid;
 }

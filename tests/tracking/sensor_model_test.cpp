@@ -134,9 +134,12 @@ TEST(SensorModel, FusionOptionsRejectUnknownWaysToTakeASegmentPose) {
     f.rfid_source = "segments";
     f.filter_pose_at = "segments";
   });
-  refused([](FusionOptions& f) {
+  // Between updates the segment poses' track follows the odometry, which
+  // it may say (the default, filter, needs the phase filter and does not
+  // act without it).
+  accepted([](FusionOptions& f) {
     f.rfid_source = "segments";
-    f.between_updates = "filter";
+    f.between_updates = "odometry";
   });
   for (const auto& leave : std::vector<std::function<void(FusionOptions&)>>{
            [](FusionOptions& f) { f.rfid_source = "segments"; }, [](FusionOptions& f) { f.filter_pose_at = "segments"; },

@@ -160,12 +160,11 @@ struct WindowOptions {
   // "filtered" (causal: a per-read phase filter, rfid::PhaseFilter, carries
   // the pose between the segment estimates; better than "causal" on every
   // case measured but the one-antenna lab_o, where both are lost, and back
-  // within 5 s of lab_kidnap's lift on 10 of 10 seeds against 0; not the
-  // default because the fused track, with the [fusion] defaults of session
-  // 9, still trails it (lab_desks over 10 seeds 1.18 x, the bundled
-  // recording 1.22 x, where it must be within 1.1 x): the fused track must
-  // not trail its own RFID-only one; docs/BENCHMARKS.md "Session 9").
-  std::string output = "causal";
+  // within 5 s of lab_kidnap's lift on 10 of 10 seeds against 0; the
+  // default since session 10, when the fused track stopped trailing it
+  // ([fusion] between_updates = filter, scan_independence = travel;
+  // docs/BENCHMARKS.md "Session 10").
+  std::string output = "filtered";
   // "filtered": > 0, multipath in the phase filter as each piece's offset
   // wandering by this (rad per sqrt(m) of the antenna's travel), the reads
   // then white: a phase error of variance s^2 correlated over l of travel

@@ -60,6 +60,9 @@ void FusionOptions::bind(core::IniSection& s) {
       .add("degenerate_odometry_std", degenerate_odometry_std,
            "m per m of travel: the odometry's error along that direction, growing linearly while the lidar is blind to it")
       .add("scan_std_hit", scan_std_hit, "m; the fused filter's likelihood field std (0: [filter] lf_std_hit)")
+      .add("scan_independence", scan_independence,
+           "travel: each scan's likelihood field and ICP pose weigh by the share of its map error that is new (its "
+           "rays' end points' travel since the last update over the map's resolution, at most 1); none: whole")
       .add("seed_std_xy", seed_std_xy, "m, spread of the particles around the RFID global fix")
       .add_degrees("seed_std_yaw_deg", seed_std_yaw, "heading spread around the RFID global fix");
 }
@@ -93,6 +96,8 @@ void FusionOptions::validate(const std::string& source) const {
     throw Error(source + ": [fusion] rfid_proposal must be weights or optimal, not '" + rfid_proposal + "'");
   if (proposal_motion != "filter" && proposal_motion != "model")
     throw Error(source + ": [fusion] proposal_motion must be filter or model, not '" + proposal_motion + "'");
+  if (scan_independence != "travel" && scan_independence != "none")
+    throw Error(source + ": [fusion] scan_independence must be travel or none, not '" + scan_independence + "'");
   if (between_updates != "odometry" && between_updates != "filter")
     throw Error(source + ": [fusion] between_updates must be odometry or filter, not '" + between_updates + "'");
   // Keys that act only in another key's mode are refused off their
@@ -103,8 +108,6 @@ void FusionOptions::validate(const std::string& source) const {
   const FusionOptions defaults;
   if (rfid_source != "filter" && filter_pose_at != defaults.filter_pose_at)
     throw Error(source + ": [fusion] filter_pose_at = " + filter_pose_at + " needs rfid_source = filter");
-  if (rfid_source != "filter" && between_updates != defaults.between_updates)
-    throw Error(source + ": [fusion] between_updates = " + between_updates + " needs rfid_source = filter");
   if (rfid_source == "filter" && segment_information == "increment")
     throw Error(source + ": [fusion] segment_information = increment needs rfid_source = segments (the phase filter's "
                          "poses weigh their own increment)");

@@ -76,11 +76,12 @@ struct FusionOptions {
   // inject_max_std): where it is lost (warehouse_crowd's aisles without
   // references) its corrections jump between two scans, to 1.9 m, and the
   // track followed them (bundled warehouse_crowd 3.42 cm ATE RMSE against
-  // 1.34 with the odometry, 1.22 with the sharpness rule). Not the default:
-  // the fused tracks are then better or equal, but the targets from them
-  // on warehouse_blind and warehouse_symmetric 0.2-0.3 cm worse
-  // (docs/BENCHMARKS.md "Session 9").
-  std::string between_updates = "odometry";
+  // 1.34 with the odometry, 1.22 with the sharpness rule). The default
+  // since session 10: riding the odometry for a scan period (its noise
+  // there, ~3 mm in 0.2 s on the bundled robots, is the phase filter's
+  // whole error) was most of what the fused track lost against the
+  // filtered RFID-only one (docs/BENCHMARKS.md "Session 10").
+  std::string between_updates = "filter";
   double unmeasured_std_xy = 1.0;  // m: an increment's std where the segment added nothing
   double unmeasured_std_yaw = 30.0 * M_PI / 180;
   bool anchor_on_filter = false;   // the estimator takes its window from the filter while the two agree (the published loop; docs/BENCHMARKS.md)
@@ -119,6 +120,12 @@ struct FusionOptions {
   // corridor_long, lab_o and warehouse_crowd worse: off (docs/BENCHMARKS.md
   // "Session 9").
   double scan_std_hit = 0.0;
+  // How much of each scan the fused filter weighs: "travel", the share of
+  // its map error that is new, the travel of its rays' end points since the
+  // last update (travel plus turn times the median range) over the map's
+  // resolution, at most 1; "none", every scan whole (the lidar-only
+  // filter's way). docs/BENCHMARKS.md "Session 10".
+  std::string scan_independence = "travel";
   double seed_std_xy = 0.15;       // m, particles around the RFID global fix (global start)
   double seed_std_yaw = 8.0 * M_PI / 180;
 

@@ -283,9 +283,10 @@ struct ParticleFilterTracker::Impl {
     if (!odo_now) return;  // no motion reference yet
     if (!initialized && rfid && !start) return;  // fused, global start: the RFID fix seeds the particles
     if (!initialized) initialize(*scan);
+    const double share = rfid ? scan_share(*scan, last_scan.get(), odometry_increment()) : 1.0;
     last_scan = scan;
     const core::Pose2D moved = odometry_increment();
-    step(scan.get());
+    step(scan.get(), share);
     odo_at_update = odo_now;
     odo_at_update_t = odo_now_t;
     last_update_t = t;
@@ -311,10 +312,13 @@ struct ParticleFilterTracker::Impl {
     // ICP refines one mode: while the particles still spread over several
     // (a global start), it would only reinforce whichever the mean fell in.
     const auto m = icp ? icp->align(*scan, guess, &goodness) : std::nullopt;
-    if (m && spread() <= o.icp_max_spread) {
+    const double icp_share = filter_pose_proposed ? share : 1.0;
+    if (m && spread() <= o.icp_max_spread && icp_share > 0) {
       std::vector<double> log_w(pdf.m_particles.size());
       for (std::size_t i = 0; i < log_w.size(); ++i) log_w[i] = pdf.m_particles[i].log_w;
-      PoseMeasurementModel("icp", *m).weigh(particles(), log_w);
+      core::PoseMeasurement shared = *m;
+      shared.covariance /= icp_share;
+      PoseMeasurementModel("icp", shared).weigh(particles(), log_w);
       for (std::size_t i = 0; i < log_w.size(); ++i) pdf.m_particles[i].log_w = log_w[i];
       pdf.normalizeWeights();
     }
@@ -447,6 +451,42 @@ struct ParticleFilterTracker::Impl {
     return diagonal(f.min_std_xy * f.min_std_xy, f.min_std_xy * f.min_std_xy, f.min_std_yaw * f.min_std_yaw);
   }
 
+  // The share of a scan's information that is new (scan_independence =
+  // travel): its likelihood field and ICP pose err by the map's cells
+  // (their quantization, the walls as they were mapped), and scan after
+  // scan the same rays fall on the same cells until their end points have
+  // moved about one cell. Weighed whole each, the scans of one cell's
+  // travel count one map error many times over (lab_desks at 8 cm/s: a
+  // cell in three scans), and the cloud follows the lidar's bias with a
+  // confidence neither sensor has. The end points move by the travel plus
+  // the turn times the scan's median range by the odometry, or by the scan
+  // itself where that is more (the median change of a ray's range since
+  // the previous scan: a frozen odometry says the robot stands). Only where
+  // the phase filter's pose moved the particles (its gate passed): where
+  // the tags disagree with the cloud (a wrong survey, a lost channel) the
+  // scans keep their whole say, against which the injections are checked
+  // (a survey 0.6 m off got two injections past the veto with the share:
+  // FusedTracker.SharpTagPosesWhereTheScanDoesNotFitGetNoParticles).
+  double scan_share(const mrpt::obs::CObservation2DRangeScan& scan, const mrpt::obs::CObservation2DRangeScan* previous,
+                    const core::Pose2D& moved) const {
+    if (fusion.fusion.scan_independence != "travel") return 1.0;
+    if (!previous || previous->getScanSize() != scan.getScanSize()) return 1.0;  // nothing to share with
+    std::vector<float> ranges, changes;
+    for (std::size_t i = 0; i < scan.getScanSize(); ++i) {
+      if (!scan.getScanRangeValidity(i)) continue;
+      ranges.push_back(scan.getScanRange(i));
+      if (previous->getScanRangeValidity(i)) changes.push_back(std::abs(scan.getScanRange(i) - previous->getScanRange(i)));
+    }
+    const auto median = [](std::vector<float>& v) -> double {
+      if (v.empty()) return 0.0;
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      return v[v.size() / 2];
+    };
+    const double by_odometry = std::hypot(moved.x, moved.y) + std::abs(moved.yaw) * median(ranges);
+    const double by_scan = changes.empty() ? grid->getResolution() : median(changes);
+    return std::min(1.0, std::max(by_odometry, by_scan) / grid->getResolution());
+  }
+
   // One step of the filter, as MRPT's CParticleFilter::executeOn does it on
   // CMonteCarloLocalization2D with the standard proposal: the particles
   // moved by draws of the motion model (KLD sampling: drawn from the
@@ -455,7 +495,8 @@ struct ParticleFilterTracker::Impl {
   // its effective sample size falls below half. Written here because MRPT
   // draws from its one global generator: two filters could neither run at
   // once nor give results independent of each other.
-  void step(const mrpt::obs::CObservation2DRangeScan* scan) {
+  // `share`: the scan's likelihood field weighs with this power (scan_share).
+  void step(const mrpt::obs::CObservation2DRangeScan* scan, double share = 1.0) {
     const std::function<core::Pose2D()> motion_draw = motion_sampler();
     if (channel) carry_channel(odometry_increment());
     // The phase filter's pose, where it moves the particles, is decided
@@ -500,7 +541,7 @@ struct ParticleFilterTracker::Impl {
     }
     if (scan)
       for (auto& p : pdf.m_particles)
-        p.log_w += grid->computeObservationLikelihood(*scan, mrpt::poses::CPose3D(p.d.x, p.d.y, 0, p.d.phi, 0, 0));
+        p.log_w += (proposal ? share : 1.0) * grid->computeObservationLikelihood(*scan, mrpt::poses::CPose3D(p.d.x, p.d.y, 0, p.d.phi, 0, 0));
     pdf.normalizeWeights();
     if (!o.adaptive && effective_sample_share() < 0.5) resample();
   }

@@ -265,5 +265,30 @@ TEST(PhaseFilter, AStopsReadsSharingOneMultipathCountAsOne) {
   EXPECT_GT(independent.nees, 3.0 + 4 * std::sqrt(6.0 / runs));
 }
 
+// FilterHealth's arithmetic: the weighted mean, its bound (chi^2's 99.9 %
+// quantile over dof: at 1 dof the exact 10.83 within the Wilson-Hilferty
+// approximation's 3 % there (11.16); 1 + 3.09 sqrt(2 / dof) for many),
+// weightless reads (a stop) that change nothing, and the window.
+TEST(FilterHealth, AWeightedMeanOverTheWindowAgainstItsChiSquareBound) {
+  FilterHealth h(1.0);
+  h.add(0.0, 0.5, 2.0);
+  EXPECT_FALSE(h.judged());
+  EXPECT_TRUE(h.consistent()) << "not judged: no verdict";
+  h.add(0.1, 0.5, 0.0);
+  ASSERT_TRUE(h.judged());
+  EXPECT_NEAR(h.statistic(), 1.0, 1e-12);
+  EXPECT_NEAR(h.threshold(), 10.83, 0.035 * 10.83);
+  for (int k = 0; k < 1000; ++k) h.add(0.2, 0.0, 50.0);  // a stop's reads: no weight
+  EXPECT_NEAR(h.statistic(), 1.0, 1e-12);
+  EXPECT_NEAR(h.dof(), 1.0, 1e-12);
+  for (int k = 0; k < 999; ++k) h.add(0.3, 1.0, 1.0);
+  EXPECT_NEAR(h.threshold(), 1.0 + 3.09 * std::sqrt(2.0 / 1000), 0.01);
+  h.add(0.5, 1.0, 200.0);  // the mean 1.2 against a bound of 1.14
+  EXPECT_FALSE(h.consistent());
+  h.advance(1.35);  // the reads before 0.35 m leave
+  EXPECT_NEAR(h.dof(), 1.0, 1e-12);
+  EXPECT_NEAR(h.statistic(), 200.0, 1e-12);
+}
+
 }  // namespace
 }  // namespace relock::rfid

@@ -57,7 +57,7 @@ void PhaseFilter::drop_stale(double t) {
 }
 
 bool PhaseFilter::update(const PhaseObservation& r, bool measured, double gate_chi2) {
-  last_nis_ = 0.0;  // an unmeasured update tests nothing
+  last_nis_ = last_own_nis_ = last_independence_ = 0.0;  // an unmeasured update tests nothing
   const double c = std::cos(pose_.yaw), s = std::sin(pose_.yaw);
   const Eigen::Vector2d ant(pose_.x + c * r.lever.x() - s * r.lever.y(), pose_.y + s * r.lever.x() + c * r.lever.y());
   const Eigen::Vector3d d(ant.x() - r.tag_position.x(), ant.y() - r.tag_position.y(), r.antenna_z - r.tag_position.z());
@@ -117,6 +117,8 @@ bool PhaseFilter::update(const PhaseObservation& r, bool measured, double gate_c
   if (measured) {
     innovation = std::remainder(r.phase - r.wavenumber * range - p.offset, 2 * M_PI);
     last_nis_ = innovation * innovation / S;
+    last_own_nis_ = innovation * innovation / (S - variance + r.variance);
+    last_independence_ = correlation_m_ > 0 && offset_walk_ <= 0 ? std::min(1.0, moved / correlation_m_) : 1.0;
     if (gate_chi2 > 0 && innovation * innovation > gate_chi2 * S) return false;
     if (link) link->residuals.add(link->travel, innovation, S - variance);
   }
@@ -129,6 +131,36 @@ bool PhaseFilter::update(const PhaseObservation& r, bool measured, double gate_c
   }
   P_ -= PH * PH.transpose() / S;
   return true;
+}
+
+void FilterHealth::add(double travel, double independence, double own_nis) {
+  if (independence > 0) reads_.push_back({travel, independence, independence * own_nis});
+}
+
+void FilterHealth::advance(double travel) {
+  while (!reads_.empty() && reads_.front().travel < travel - window_m_) reads_.pop_front();
+}
+
+double FilterHealth::dof() const {
+  double w = 0.0;
+  for (const auto& r : reads_) w += r.weight;
+  return w;
+}
+
+double FilterHealth::statistic() const {
+  double w = 0.0, wz = 0.0;
+  for (const auto& r : reads_) w += r.weight, wz += r.weighted_nis;
+  return w > 0 ? wz / w : 0.0;
+}
+
+double FilterHealth::threshold() const {
+  // chi^2's 99.9 % quantile by Wilson-Hilferty, for a dof that need not be
+  // whole: 3 % above the exact one at 1 dof (11.16 against 10.83), 0.5 %
+  // at 10, closer beyond.
+  if (!judged()) return 0.0;
+  constexpr double kZ = 3.0902;  // the normal's 99.9 % quantile
+  const double dof = this->dof(), a = 2.0 / (9.0 * dof), c = 1.0 - a + kZ * std::sqrt(a);
+  return c * c * c;
 }
 
 }  // namespace relock::rfid

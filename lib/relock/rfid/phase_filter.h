@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <deque>
 #include <map>
 #include <tuple>
 
@@ -76,6 +77,15 @@ class PhaseFilter {
   std::size_t pieces() const { return pieces_.size(); }
   /// The last update's innovation squared over its variance (0 for a piece's first read or an unmeasured update).
   double last_nis() const { return last_nis_; }
+  /// The same innovation^2 over its variance with the read's own variance
+  /// (the one it is given) in place of the shared one: what the read's
+  /// error is claimed to be, not how much it is weighed. Its expectation is
+  /// 1 where the filter's model holds, whatever the read rate.
+  double last_own_nis() const { return last_own_nis_; }
+  /// The last measured update as the fraction of an independent read it is
+  /// (its travel since its piece's last read over correlation_m, at most 1;
+  /// 1 without correlation_m): the weight the filter's sharing gives it.
+  double last_independence() const { return last_independence_; }
 
  private:
   struct Piece {
@@ -96,10 +106,48 @@ class PhaseFilter {
     bool seen = false;
   };
   std::map<Key, Link> links_;
-  double last_nis_ = 0.0;
+  double last_nis_ = 0.0, last_own_nis_ = 0.0, last_independence_ = 0.0;
   core::Pose2D pose_;
   Eigen::MatrixXd P_ = Eigen::Matrix3d::Identity();
   std::map<Key, Piece> pieces_;
+};
+
+/// The phase filter's consistency from its own reads over the last
+/// `window_m` of travel: the mean of their innovation^2 over the read's own
+/// variance (PhaseFilter::last_own_nis), each weighing as the fraction of an
+/// independent read it is (PhaseFilter::last_independence). Why this: each
+/// read's own-variance innovation^2 has expectation 1 where the filter's
+/// model holds (its error as given, the pose and offsets as uncertain as
+/// P), and weights fixed by the travel alone leave a weighted mean's
+/// expectation at 1, at any read rate; a stop's reads, weightless, neither
+/// dilute nor shift it (the mean innovation^2 over the shared variance
+/// falls with the read rate: 0.09 at lab_desks' 1 cm between reads, 0.34
+/// at 4 cm). `dof()`: the weights' sum, the independent reads it amounts to.
+/// Reads sharing one error count once, so the mean is at most a chi^2 with
+/// that many dof over itself (independent reads make it tighter): above its
+/// 99.9 % quantile the reads contradict the filter. Judged from one
+/// independent read on.
+class FilterHealth {
+ public:
+  explicit FilterHealth(double window_m) : window_m_(window_m) {}
+  /// A measured read at `travel` (the robot's, growing), its weight and own innovation^2.
+  void add(double travel, double independence, double own_nis);
+  /// The reads before the window ending at `travel` leave.
+  void advance(double travel);
+  void clear() { reads_.clear(); }
+
+  double dof() const;
+  double statistic() const;  // 0 without reads
+  double threshold() const;  // chi^2_dof(99.9 %) / dof; 0 when not judged
+  bool judged() const { return dof() >= 1.0; }
+  bool consistent() const { return !judged() || statistic() <= threshold(); }
+
+ private:
+  struct Read {
+    double travel, weight, weighted_nis;
+  };
+  double window_m_;
+  std::deque<Read> reads_;
 };
 
 }  // namespace relock::rfid

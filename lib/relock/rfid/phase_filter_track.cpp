@@ -15,7 +15,8 @@ PhaseFilterTrack::PhaseFilterTrack(const core::TagMap& tags, core::AntennaMounts
                                    const WindowOptions& window, const GlobalStartOptions& global)
     : filter_(segment.max_gap_s, segment.max_gap_m, window.multipath_correlation_m,
               window.filter_offset_std * window.filter_offset_std),
-      segment_(segment), window_(window), global_(global), refs_(tags), mounts_(std::move(mounts)) {
+      segment_(segment), window_(window), global_(global), refs_(tags), mounts_(std::move(mounts)),
+      health_(window.filter_health_window_m) {
   // The links' correlation length at lags of 0.1 and 0.2 m of travel: past
   // the 1 cm between reads, where white noise would hide it, and within the
   // window, so that a link's residuals hold a few such pairs of lags.
@@ -77,6 +78,11 @@ double PhaseFilterTrack::link_multipath_variance(const core::RfidRead& r, int ta
   return multipath_phase_variance(rs, m.beam_width, window_.rssi_noise_db);
 }
 
+bool PhaseFilterTrack::weighable() const {
+  const bool judges = window_.filter_health == "weigh" || window_.filter_health == "both";
+  return live_ && (!judges || (health_.judged() && health_.consistent()));
+}
+
 bool PhaseFilterTrack::contradicted() {
   // At the right pose few reads come from out of reach (0.2-1.6 % on the
   // simulated sites) and 0.1 % fail the gate by chance, more where a
@@ -121,6 +127,7 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
     // The lost filter's innovations must not judge the first estimate after.
     nis_sum_ = 0.0;
     nis_reads_ = 0;
+    health_.clear();
     ++starts_;
   };
   suspects_ = false;
@@ -141,6 +148,7 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
     return;
   }
   const core::Pose2D step = scale_travel(core::relative(odometry, prev_odo), scale_);
+  travel_ += std::hypot(step.x, step.y);
   predict(filter_, step);
   if (marked_) predict(*marked_, step);
   if (motion_) predict(*motion_, step);
@@ -186,11 +194,16 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
       // reflection's outlier must not decide alone.
       nis_sum_ += std::min(filter_.last_nis(), kReadGateChi2);
       ++nis_reads_;
+      health_.add(travel_, filter_.last_independence(), std::min(filter_.last_own_nis(), kReadGateChi2));
     }
     (taken ? used_ : gated_)++;
     verdicts_.push_back({r.t, obs.tag, out_of_reach || !taken});
   }
   filter_.drop_stale(t);
+  health_.advance(travel_);
+  // A pose the fused filter leaves out no longer stands as the prior of the
+  // next one it takes: that one weighs whole.
+  if (live_ && !weighable()) unmark();
   // One suspicion until the estimator's check of it comes back (a global
   // estimate, whatever its outcome) or the filter starts again.
   if (e && e->global) checking_ = false;
@@ -219,8 +232,11 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
     // kidnap the reads contradict the filter too (lab_kidnap: 0.8-3.2).
     // No read measured since the previous estimate (each opened a new
     // piece) is no evidence for the filter: the contradiction counts.
-    const bool reads_agree =
-        nis_reads_ > 0 && nis_sum_ / static_cast<double>(nis_reads_) < window_.filter_restart_nis;
+    // filter_health = restart: the same question asked of the health over
+    // its window, whose bound does not move with the read spacing.
+    const bool by_health = window_.filter_health == "restart" || window_.filter_health == "both";
+    const bool reads_agree = by_health ? health_.judged() && health_.consistent()
+                                       : nis_reads_ > 0 && nis_sum_ / static_cast<double>(nis_reads_) < window_.filter_restart_nis;
     nis_sum_ = 0.0;
     nis_reads_ = 0;
     if (d.dot((filter_.covariance() + estimator.covariance()).ldlt().solve(d)) <= segment_.gate_chi2 || reads_agree) {

@@ -74,6 +74,15 @@ class PhaseFilterTrack {
   bool suspects() const { return suspects_; }
   std::size_t suspicions() const { return suspicions_; }
 
+  /// The filter's consistency from its own reads (a gated read at the
+  /// gate) over the last [window] filter_health_window_m of the robot's
+  /// travel since it last started.
+  const FilterHealth& health() const { return health_; }
+  /// The fused filter may weigh the pose: live, and (filter_health = weigh
+  /// or both) judged by health() and within its bound: too few reads to
+  /// judge the filter are no evidence for it.
+  bool weighable() const;
+
   std::size_t reads_used() const { return used_; }
   std::size_t reads_gated() const { return gated_; }
   std::size_t restarts() const { return restarts_; }
@@ -119,6 +128,8 @@ class PhaseFilterTrack {
   std::deque<Verdict> verdicts_;  // the reads over the last max_gap_s
   bool suspects_ = false, checking_ = false;
   std::size_t suspicions_ = 0;
+  double travel_ = 0.0;  // the robot's, for health()
+  FilterHealth health_;
 };
 
 }  // namespace relock::rfid

@@ -115,6 +115,12 @@ void WindowOptions::bind(core::IniSection& s) {
       .add("filter_restart_nis", filter_restart_nis,
            "filtered: a contradicting segment estimate counts towards a restart only when the filter's reads since "
            "the previous one have at least this mean innovation^2 over its variance; 0: always")
+      .add("filter_health", filter_health,
+           "filtered: the phase filter's health (its reads' innovation^2 over their own variance over the last "
+           "filter_health_window_m of travel, against its chi^2 bound) decides: off | restart (in place of "
+           "filter_restart_nis) | weigh (the fused filter leaves an inconsistent phase filter's pose out) | both")
+      .add("filter_health_window_m", filter_health_window_m,
+           "filter_health: the robot's travel (m) over which the health is taken")
       .add("filter_offset_std_rad", filter_offset_std,
            "filtered: > 0, multipath as each phase piece's offset wandering by this, rad per sqrt(m) of antenna "
            "travel (the reads then white); 0: reads share their error over multipath_correlation_m");
@@ -146,6 +152,9 @@ void WindowOptions::validate(const std::string& source) const {
     throw Error(source + ": [window] filter_link_multipath: '" + filter_link_multipath + "' is not off or residuals");
   if (!(filter_link_prior_reads >= 0)) throw Error(source + ": [window] filter_link_prior_reads must be >= 0");
   if (!(filter_restart_nis >= 0)) throw Error(source + ": [window] filter_restart_nis must be >= 0");
+  if (filter_health != "off" && filter_health != "restart" && filter_health != "weigh" && filter_health != "both")
+    throw Error(source + ": [window] filter_health: '" + filter_health + "' is not off, restart, weigh or both");
+  core::require_positive(source, "window", "filter_health_window_m", filter_health_window_m);
   if (!(filter_offset_std >= 0)) throw Error(source + ": [window] filter_offset_std_rad must be >= 0");
   if (output != "causal" && output != "smoothed" && output != "filtered")
     throw Error(source + ": [window] output: '" + output + "' is not causal, smoothed or filtered");

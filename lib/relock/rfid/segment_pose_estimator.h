@@ -204,6 +204,15 @@ struct WindowOptions {
   // the worse estimate (lab_o at rho 0.99: 3.2 restarts a run, 8.10 ->
   // 5.98 cm without them; docs/BENCHMARKS.md, "Issue 8, seventh pass").
   double filter_restart_nis = 1.0;
+  // "filtered": the phase filter's health (rfid::PhaseFilterTrack::health:
+  // its reads' innovation^2 over their own variance, weighed by their
+  // independence, over the last filter_health_window_m of travel; 1 where
+  // the filter's model holds) decides "restart" (a contradicting segment
+  // estimate counts only when the health is beyond its chi^2 bound, in
+  // place of filter_restart_nis), "weigh" (the fused filter does not weigh
+  // the phase filter's pose while it is), both, or neither ("off").
+  std::string filter_health = "off";
+  double filter_health_window_m = 1.0;
 
   void bind(core::IniSection& s);
   void validate(const std::string& source) const;

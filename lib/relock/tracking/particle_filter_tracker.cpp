@@ -737,7 +737,7 @@ struct ParticleFilterTracker::Impl {
   std::optional<FilterProposal> filter_proposal(bool& agrees) {
     const auto& f = fusion.fusion;
     agrees = false;
-    if (!f.optimal_proposal() || !phase || !phase->live() || !motion_mean || !initialized) return std::nullopt;
+    if (!f.optimal_proposal() || !phase || !phase->weighable() || !motion_mean || !initialized) return std::nullopt;
     // The increment is what the phase filter gained over its own
     // prediction; the prior it updates moves by that prediction too
     // (proposal_motion = filter) when it was marked at the last update,
@@ -824,7 +824,7 @@ struct ParticleFilterTracker::Impl {
   // process model, no read). Its first, or the first after it started
   // again or an injection, weighs whole.
   void take_filter_pose(const core::Pose2D& odometry) {
-    if (!phase || !phase->live()) return;
+    if (!phase || !phase->weighable()) return;
     core::PoseMeasurement z;
     z.pose = phase->pose();
     z.covariance = phase->covariance();

@@ -37,6 +37,7 @@ TEST(TrackAgreement, AShiftedTrackHasItsShiftAsAConstantOffset) {
   EXPECT_LE(a->spread, 0.02 + 1e-9);  // the wobble, peak to peak, at most
   EXPECT_TRUE(a->disagrees);
   EXPECT_TRUE(a->constant_offset);
+  EXPECT_FALSE(a->rotated_frame);  // one offset explains it
   EXPECT_EQ(a->shape, AgreementShape::kFrame);
   EXPECT_TRUE(std::isnan(a->onset_t));  // off from the first pose
   EXPECT_NEAR(a->explained, 1.0, 1e-12);
@@ -183,6 +184,7 @@ TEST(TrackAgreement, ARotatedMapIsAFrameWithItsRotation) {
   EXPECT_GT(a->spread, 0.5 * std::hypot(a->offset_x, a->offset_y));  // no constant offset
   EXPECT_EQ(a->shape, AgreementShape::kFrame);
   EXPECT_TRUE(a->constant_offset);
+  EXPECT_TRUE(a->rotated_frame);
   // The wobble alternates about the rotated line: it tilts the fit by less
   // than its own size over the path's half length (0.01 m over 1.2 m).
   EXPECT_NEAR(a->frame_rotation, angle, 0.01 / 1.2);

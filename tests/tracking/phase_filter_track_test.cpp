@@ -141,6 +141,7 @@ void simulated_lab_desks(const std::string& name, std::vector<std::string> setti
 // (0.85 at the bundled rate): the bound is one-sided there.
 TEST(PhaseFilterTrack, AConsistentRunsHealthIsOneAtEitherReadRate) {
   WindowOptions w;
+  w.filter_health = "weigh";  // kept only where asked; weigh leaves the filter's own track as it is
   w.phase_std = 0.1;
   w.filter_health_window_m = 1000.0;
   w.multipath_correlation_m = 0.001;

@@ -150,6 +150,7 @@ std::optional<TrackAgreement> compare_with_references(const core::Trajectory& tr
   else if (!from_start && constant && a.explained >= kStepExplained) a.shape = AgreementShape::kStep;
   else a.shape = AgreementShape::kWandering;
   a.constant_offset = a.shape == AgreementShape::kFrame;
+  a.rotated_frame = from_start && !constant && rotated;
   return a;
 }
 

@@ -47,6 +47,8 @@ struct TrackAgreement {
   /// differ by the same rotation. NAN where not fitted.
   double frame_rotation = NAN;  // rad
   double frame_residual = NAN;  // m
+  /// kFrame by the rotation, no single offset explaining the differences.
+  bool rotated_frame = false;
   AgreementShape shape = AgreementShape::kAgrees;
   /// The best split of the path into a first part that agrees (within half
   /// the threshold) and a second that does not: the time of the first

@@ -953,7 +953,7 @@ Json agreement_json(const Trackers& trackers, double disagree_m, double gap_s, d
     w << std::fixed << std::setprecision(2) << name << " track and the RFID segment poses disagree: ";
     switch (a->shape) {
       case eval::AgreementShape::kFrame:
-        if (a->constant_offset)
+        if (!a->rotated_frame)
           w << "offset (" << a->offset_x << ", " << a->offset_y << ") m, " << std::setprecision(1)
             << a->yaw_offset * 180.0 / M_PI << " deg from the first pose on, the same along the path (spread "
             << std::setprecision(2) << a->spread << " m)";

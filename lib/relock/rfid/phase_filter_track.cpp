@@ -194,16 +194,20 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
       // reflection's outlier must not decide alone.
       nis_sum_ += std::min(filter_.last_nis(), kReadGateChi2);
       ++nis_reads_;
-      health_.add(travel_, filter_.last_independence(), std::min(filter_.last_own_nis(), kReadGateChi2));
+      // Kept only where asked: the window is evicted by travel, so a robot
+      // standing would grow it with every read.
+      if (window_.filter_health != "off")
+        health_.add(travel_, filter_.last_independence(), std::min(filter_.last_own_nis(), kReadGateChi2));
     }
     (taken ? used_ : gated_)++;
     verdicts_.push_back({r.t, obs.tag, out_of_reach || !taken});
   }
   filter_.drop_stale(t);
   health_.advance(travel_);
-  // A pose the fused filter leaves out no longer stands as the prior of the
-  // next one it takes: that one weighs whole.
-  if (live_ && !weighable()) unmark();
+  // A pose the fused filter leaves out (filter_health = weigh) keeps the
+  // mark of the last one it took: the next it takes weighs as what the
+  // reads added since that one. Weighed whole, it would count again every
+  // read the fused filter already took as increments (session 10 review).
   // One suspicion until the estimator's check of it comes back (a global
   // estimate, whatever its outcome) or the filter starts again.
   if (e && e->global) checking_ = false;

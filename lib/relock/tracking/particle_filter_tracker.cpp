@@ -472,10 +472,12 @@ struct ParticleFilterTracker::Impl {
     if (fusion.fusion.scan_independence != "travel") return 1.0;
     if (!previous || previous->getScanSize() != scan.getScanSize()) return 1.0;  // nothing to share with
     std::vector<float> ranges, changes;
+    // Finite ranges only: a NaN would break nth_element's order.
     for (std::size_t i = 0; i < scan.getScanSize(); ++i) {
-      if (!scan.getScanRangeValidity(i)) continue;
+      if (!scan.getScanRangeValidity(i) || !std::isfinite(scan.getScanRange(i))) continue;
       ranges.push_back(scan.getScanRange(i));
-      if (previous->getScanRangeValidity(i)) changes.push_back(std::abs(scan.getScanRange(i) - previous->getScanRange(i)));
+      if (previous->getScanRangeValidity(i) && std::isfinite(previous->getScanRange(i)))
+        changes.push_back(std::abs(scan.getScanRange(i) - previous->getScanRange(i)));
     }
     const auto median = [](std::vector<float>& v) -> double {
       if (v.empty()) return 0.0;
@@ -484,7 +486,8 @@ struct ParticleFilterTracker::Impl {
     };
     const double by_odometry = std::hypot(moved.x, moved.y) + std::abs(moved.yaw) * median(ranges);
     const double by_scan = changes.empty() ? grid->getResolution() : median(changes);
-    return std::min(1.0, std::max(by_odometry, by_scan) / grid->getResolution());
+    const double share = std::max(by_odometry, by_scan) / grid->getResolution();
+    return std::isfinite(share) ? std::clamp(share, 0.0, 1.0) : 1.0;
   }
 
   // One step of the filter, as MRPT's CParticleFilter::executeOn does it on

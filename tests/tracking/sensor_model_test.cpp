@@ -91,6 +91,11 @@ TEST(SensorModel, FusionOptionsRejectUnknownWaysToTakeASegmentPose) {
   o = FusionOptions{};
   o.rfid_source = "chain";
   EXPECT_THROW(o.validate("x.ini"), Error);
+  o = FusionOptions{};
+  o.scan_independence = "rays";
+  EXPECT_THROW(o.validate("x.ini"), Error);
+  o.scan_independence = "none";
+  EXPECT_NO_THROW(o.validate("x.ini"));
   // The phase filter's poses weigh with their own increment: the
   // estimator's on top would not be of the same filter.
   o = FusionOptions{};

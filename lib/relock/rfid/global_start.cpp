@@ -192,12 +192,10 @@ GlobalStartResult solve_global_start(const GlobalStartProblem& pb, const GlobalS
   const Eigen::Matrix3d* prior_cov = pb.prior_covariance ? &*pb.prior_covariance : nullptr;
   const double half_yaw = o.relocal_half_yaw(prior_cov);
   const auto in_window = [&](const core::Pose2D& p) {
-    return !pb.prior || (std::hypot(p.x - pb.prior->x, p.y - pb.prior->y) <= o.relocal_radius(prior_cov) + o.grid_m &&
-                         o.relocal_covers(prior_cov, p.x - pb.prior->x, p.y - pb.prior->y, o.grid_m) &&
+    return !pb.prior || (o.relocal_covers(prior_cov, p.x - pb.prior->x, p.y - pb.prior->y, o.grid_m) &&
                          std::abs(core::wrap_to_pi(p.yaw - pb.prior->yaw)) <= 2 * half_yaw);
   };
   if (pb.prior) {
-    // Relocalizing: a finer grid around the dead-reckoned pose, headings near its own.
     // Relocalizing: a finer grid around the dead-reckoned pose (and over
     // its covariance's ellipse), headings near its own.
     const double step = 0.5 * o.grid_m, R = o.relocal_radius(prior_cov);

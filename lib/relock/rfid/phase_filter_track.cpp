@@ -204,10 +204,6 @@ void PhaseFilterTrack::step(double t, const core::Pose2D& odometry, const std::o
   }
   filter_.drop_stale(t);
   health_.advance(travel_);
-  // A pose the fused filter leaves out (filter_health = weigh) keeps the
-  // mark of the last one it took: the next it takes weighs as what the
-  // reads added since that one. Weighed whole, it would count again every
-  // read the fused filter already took as increments (session 10 review).
   // One suspicion until the estimator's check of it comes back (a global
   // estimate, whatever its outcome) or the filter starts again.
   if (e && e->global) checking_ = false;

@@ -80,7 +80,10 @@ class PhaseFilterTrack {
   const FilterHealth& health() const { return health_; }
   /// The fused filter may weigh the pose: live, and (filter_health = weigh
   /// or both) judged by health() and within its bound: too few reads to
-  /// judge the filter are no evidence for it.
+  /// judge the filter are no evidence for it. A pose left out keeps the
+  /// mark of the last one taken, so the next taken weighs as what the reads
+  /// added since that one: weighed whole, it would count again every read
+  /// already taken as increments.
   bool weighable() const;
 
   std::size_t reads_used() const { return used_; }

@@ -283,9 +283,9 @@ struct ParticleFilterTracker::Impl {
     if (!odo_now) return;  // no motion reference yet
     if (!initialized && rfid && !start) return;  // fused, global start: the RFID fix seeds the particles
     if (!initialized) initialize(*scan);
-    const double share = rfid ? scan_share(*scan, last_scan.get(), odometry_increment()) : 1.0;
-    last_scan = scan;
     const core::Pose2D moved = odometry_increment();
+    const double share = rfid ? scan_share(*scan, last_scan.get(), moved) : 1.0;
+    last_scan = scan;
     step(scan.get(), share);
     odo_at_update = odo_now;
     odo_at_update_t = odo_now_t;
